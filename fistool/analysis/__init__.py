@@ -1,0 +1,1 @@
+"""Analysis: figures and reports. Today only the precompute figures (fis_figures)."""

@@ -1,0 +1,113 @@
+"""Fig. 2-style figures of a precomputation: FFS/FIS polygons, U and trade-off ratios."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from fistool.fis import (
+    FORWARD,
+    FISTables,
+    brake_propel_ratio,
+    negative_part,
+    positive_part,
+    push_ratio,
+    utility_profile,
+)
+from fistool.fis.summary import REFERENCE_SPEED_MPS
+
+
+def _poly(ax, V, **kw):  # type: ignore[no-untyped-def]
+    if len(V) >= 3:
+        ax.fill(V[:, 0], V[:, 1], **kw)
+
+
+def plot_tables(tables: FISTables, out_dir: str | Path, leg: str | None = None) -> list[Path]:
+    """Write ``ffs_fis_<leg>`` and ``utility_ratios`` figures (PNG and SVG) to ``out_dir``.
+
+    Only 2D tables have polygons to draw; for 3D tables only the utility/ratio figure is drawn.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    leg = leg or tables.legs[0]
+    l = tables.leg_index(leg)
+    written = []
+    x = tables.x[l]
+    dt = float(tables.spacing_m[l]) / REFERENCE_SPEED_MPS
+    if tables.dims == 2:
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
+        ax = axes[0]
+        picks = [0, tables.n_nodes // 2, tables.n_nodes - 1]
+        for i, c in zip(picks, ["tab:blue", "tab:green", "tab:red"], strict=True):
+            V = tables.ffs(leg, i)
+            _poly(ax, V, alpha=0.35, color=c, label=f"x = {x[i]:+.3f} m")
+        ax.set(title=f"{tables.robot} {leg}: feasible force sets", xlabel="Fx [N]", ylabel="Fz [N]")
+        ax.axvline(0, color="k", lw=0.5)
+        ax.legend(fontsize=8)
+        ax = axes[1]
+        pf = tables.pfis(leg, FORWARD)
+        for i, ls in ((tables.n_nodes - 1, "-"), (int(0.75 * (tables.n_nodes - 1)), "--")):
+            V = pf[i] * dt
+            _poly(ax, positive_part(V), alpha=0.3, color="tab:orange")
+            _poly(ax, negative_part(V), alpha=0.3, color="tab:blue")
+            ax.plot(
+                *np.vstack([V, V[:1]]).T, ls, color="k", lw=1, label=f"touchdown x = {x[i]:+.3f} m"
+            )
+        ax.set(
+            title=f"forward FIS at {REFERENCE_SPEED_MPS} m/s (⊕ orange, ⊖ blue)",
+            xlabel="impulse x [N s]",
+            ylabel="impulse z [N s]",
+        )
+        ax.axvline(0, color="k", lw=0.5)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        for ext in ("png", "svg"):
+            p = out / f"ffs_fis_{leg}.{ext}"
+            fig.savefig(p, dpi=120)
+            written.append(p)
+        plt.close(fig)
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for k, name in enumerate(tables.legs):
+        axes[0].plot(tables.x[k], utility_profile(tables, name, FORWARD), label=name)
+    axes[0].set(
+        title="utility U, touchdown at the front limit (forward motion)",
+        xlabel="foot x relative to hip [m]",
+        ylabel="U",
+    )
+    axes[0].legend(fontsize=8)
+    bp = brake_propel_ratio(tables, FORWARD)[l]
+    pr = push_ratio(tables)[l]
+    axes[1].plot(
+        x,
+        np.where(np.isfinite(bp), bp, np.nan),
+        color="tab:blue",
+        label="brake / propel (F#⊖ / F#⊕)",
+    )
+    axes[1].plot(
+        x,
+        np.where(np.isfinite(pr), pr, np.nan),
+        color="tab:orange",
+        label="fwd / bwd push (F#⊖ / Fb⊕)",
+    )
+    axes[1].axhline(0.9, color="k", ls=":", lw=0.8)
+    axes[1].set(
+        title=f"{leg}: touchdown trade-off ratios",
+        xlabel="touchdown foot x [m]",
+        ylabel="ratio",
+        yscale="log",
+    )
+    axes[1].legend(fontsize=8)
+    fig.tight_layout()
+    for ext in ("png", "svg"):
+        p = out / f"utility_ratios.{ext}"
+        fig.savefig(p, dpi=120)
+        written.append(p)
+    plt.close(fig)
+    return written

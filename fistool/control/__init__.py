@@ -1,0 +1,1 @@
+"""The control layer of DEVELOPERS.md: not built yet (see the open issues)."""

@@ -1,0 +1,43 @@
+"""One exception hierarchy for fistool.
+
+Every error a user can cause is a :class:`FistoolError`; its message names the input, what is wrong
+and the fix. Only :mod:`fistool.cli` turns it into a one-line message and exit code 2.
+"""
+
+from __future__ import annotations
+
+
+class FistoolError(Exception):
+    """Root of every error fistool raises on purpose."""
+
+
+class RobotModelError(FistoolError):
+    """A robot cannot be loaded or used: bad path, bad URDF, no feet, missing limits, unreachable pose."""
+
+    def __init__(self, source: str, reason: str) -> None:
+        self.source = source
+        self.reason = reason
+        super().__init__(f"{source}: {reason}")
+
+
+class PolytopeError(FistoolError):
+    """A polytope computation gave an inconsistent result (e.g. a vertex violating its H-rep)."""
+
+
+class ParameterError(FistoolError):
+    """A parameter is out of its valid range (e.g. mu <= 0, nodes < 2)."""
+
+    def __init__(self, name: str, value: object, expected: str) -> None:
+        self.name = name
+        self.value = value
+        self.expected = expected
+        super().__init__(f"{name} = {value!r} is invalid: expected {expected}")
+
+
+class TableFileError(FistoolError):
+    """A table file is unreadable, corrupted, or was made for another robot or other parameters."""
+
+    def __init__(self, path: str, reason: str) -> None:
+        self.path = path
+        self.reason = reason
+        super().__init__(f"{path}: {reason}")

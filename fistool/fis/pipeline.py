@@ -1,0 +1,53 @@
+"""The ``precompute`` job end to end: load the robot, build the tables, save them."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from fistool.fis.io import save_tables
+from fistool.fis.summary import format_summary
+from fistool.fis.tables import FISParams, FISTables, precompute
+from fistool.robot import load_override, load_robot
+
+
+@dataclass(frozen=True)
+class PrecomputeResult:
+    tables: FISTables
+    path: Path
+    summary: str
+    seconds: float
+
+
+def run_precompute(
+    robot: str,
+    *,
+    nodes: int = 50,
+    hip_height_m: float | None = None,
+    mu: float | None = None,
+    friction: bool = True,
+    dims: int = 2,
+    fz_max_N: float | None = None,
+    feet: str | None = None,
+    override_path: str | None = None,
+    out: str | Path | None = None,
+) -> PrecomputeResult:
+    """Load ``robot`` (name or URDF path), precompute its tables and write them to ``out``.
+
+    Parameters are checked before any work; the output path is checked before the computation.
+    """
+    params = FISParams(
+        n_nodes=nodes,
+        hip_height_m=hip_height_m,
+        mu=mu,
+        friction=friction,
+        dims=dims,
+        fz_max_N=fz_max_N,
+    )
+    override = load_override(override_path) if override_path else None
+    foot_list = tuple(f.strip() for f in feet.split(",") if f.strip()) if feet else None
+    model = load_robot(robot, feet=foot_list, override=override, hip_height_m=hip_height_m)
+    path = Path(out) if out else Path("reports") / model.name / "fis.npz"
+    tables = precompute(model, params)
+    written = save_tables(tables, path)
+    return PrecomputeResult(tables, written, format_summary(tables), float(tables.meta["seconds"]))  # type: ignore[arg-type]

@@ -1,0 +1,114 @@
+"""Leg utility metrics (Sec. II-C) and touchdown trade-off ratios (Sec. III-A, Fig. 2).
+
+The explicit functions here recompute Minkowski sums; they define the metrics and serve as the
+reference the fast table queries (:mod:`fistool.fis.query`) are tested against.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from fistool.errors import ParameterError
+from fistool.fis.sets import BACKWARD, FORWARD, combined_fis, direction_index, volume
+from fistool.fis.tables import FISTables
+
+FloatArray = NDArray[np.float64]
+
+
+def utility(volume_now: float, volume_touchdown: float) -> float:
+    """U (eq. 7): remaining FIS volume over the volume at touchdown (dt cancels)."""
+    return volume_now / volume_touchdown if volume_touchdown > 0 else 0.0
+
+
+def utility_profile(tables: FISTables, leg: str, direction: str | int = "forward") -> FloatArray:
+    """``(N,)`` U at every node for a touchdown at the sweep's first node (x_max when forward)."""
+    l, d = tables.leg_index(leg), direction_index(direction)
+    v = tables.volume[d, l]
+    return v / (v[-1] if d == FORWARD else v[0])
+
+
+def marginal_utility_explicit(
+    pfis: Sequence[FloatArray], dt: Sequence[float] | float
+) -> FloatArray:
+    """U* (eq. 6) of every leg of a stance set, by explicit Minkowski sums (reference path).
+
+    Args:
+        pfis: each stance leg's pFIS at its current foot position, ``(V, d)`` vertices, N.
+        dt: FIS time scale per leg (or one for all), s.
+
+    Returns:
+        ``(S,)`` marginal utilities; 1 for a single stance leg.
+    """
+    S = len(pfis)
+    s = np.broadcast_to(np.asarray(dt, dtype=float), (S,))
+    v_all = volume(combined_fis(pfis, s))
+    out = np.ones(S)
+    if S == 1 or v_all <= 0:
+        return out if v_all > 0 else np.zeros(S)
+    for l in range(S):
+        rest = [k for k in range(S) if k != l]
+        out[l] = 1.0 - volume(combined_fis([pfis[k] for k in rest], s[rest])) / v_all
+    return out
+
+
+def _ratio(num: FloatArray, den: FloatArray) -> FloatArray:
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(den > 0, num / den, np.inf)
+
+
+def brake_propel_ratio(tables: FISTables, direction: str | int = "forward") -> FloatArray:
+    """``(L, N)`` braking over propelling capability of the FIS from each node (Fig. 2, blue).
+
+    Forward motion: ``V(F#⊖) / V(F#⊕)``; backward motion: ``V(Fb⊕) / V(Fb⊖)`` (braking is then a
+    positive impulse). As a function of the touchdown node.
+    """
+    d = direction_index(direction)
+    if d == FORWARD:
+        return _ratio(tables.volume_neg[FORWARD], tables.volume_pos[FORWARD])
+    return _ratio(tables.volume_pos[BACKWARD], tables.volume_neg[BACKWARD])
+
+
+def push_ratio(tables: FISTables) -> FloatArray:
+    """``(L, N)`` ability to stop a forward push over a backward one (Fig. 2, orange).
+
+    A forward push needs a negative impulse while the body moves forward over the foot
+    (``F#⊖``); a backward push needs a positive one while it moves backward (``Fb⊕``).
+    """
+    return _ratio(tables.volume_neg[FORWARD], tables.volume_pos[BACKWARD])
+
+
+def touchdown_position(
+    tables: FISTables, leg: str, ratio: float = 0.9, direction: str | int = "forward"
+) -> float:
+    """Foot x (relative to the hip, m) where the brake/propel ratio equals its setpoint.
+
+    Piecewise-linear in the node table; among several crossings the one nearest the hip; if the
+    ratio never reaches the setpoint, the node whose ratio is closest to it.
+    """
+    if not ratio > 0:
+        raise ParameterError("ratio", ratio, "a trade-off ratio > 0")
+    l = tables.leg_index(leg)
+    r = brake_propel_ratio(tables, direction)[l]
+    x = tables.x[l]
+    g = np.where(np.isfinite(r), r, 1e12) - ratio
+    cross = np.flatnonzero(np.sign(g[:-1]) * np.sign(g[1:]) <= 0)
+    if len(cross) == 0:
+        return float(x[int(np.argmin(np.abs(g)))])
+    xs = []
+    for i in cross:
+        t = 0.0 if g[i] == g[i + 1] else g[i] / (g[i] - g[i + 1])
+        xs.append(x[i] + t * (x[i + 1] - x[i]))
+    return float(min(xs, key=abs))
+
+
+def chebyshev_radius(vertices: FloatArray, point: FloatArray) -> float:
+    """Radius of the largest disc centred at ``point`` inside a convex polygon (negative outside:
+    minus the largest violation of an edge line), N s."""
+    from fistool.geometry import edge_normals, support
+
+    V = np.asarray(vertices, dtype=float)
+    n = edge_normals(V)
+    return float(np.min(support(V, n) - n @ np.asarray(point, dtype=float)))

@@ -1,0 +1,149 @@
+"""Minkowski sums of convex polytopes and the mixed areas that make their areas cheap.
+
+In the plane the area of a Minkowski sum is a quadratic form in mixed areas,
+``A(sum_l s_l P_l) = sum_{l,m} s_l s_m V(P_l, P_m)`` with ``V(P, P) = A(P)``, which is what lets the
+controller evaluate marginal utilities from tables instead of recomputing sums every tick.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import ConvexHull, QhullError
+
+from fistool.geometry.polygon import drop_collinear
+
+FloatArray = NDArray[np.float64]
+
+
+def _start_and_edges(P: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Bottom-most (then left-most) vertex of a CCW polygon and its edges in CCW order from there."""
+    k = np.lexsort((P[:, 0], P[:, 1]))[0]
+    R = np.roll(P, -k, axis=0)
+    if len(R) == 1:
+        return R[0], np.zeros((0, 2))
+    return R[0], np.roll(R, -1, axis=0) - R
+
+
+def minkowski_sum_2d(polygons: Sequence[FloatArray]) -> FloatArray:
+    """Minkowski sum of convex polygons by merging their edges sorted by angle.
+
+    Args:
+        polygons: convex polygons, each ``(N_k, 2)`` CCW vertices (points and segments allowed).
+
+    Returns:
+        ``(M, 2)`` CCW vertices of the sum; empty if any summand is empty.
+    """
+    polys = [np.asarray(P, dtype=float).reshape(-1, 2) for P in polygons]
+    if not polys or any(len(P) == 0 for P in polys):
+        return np.zeros((0, 2))
+    starts, edges = zip(*(_start_and_edges(P) for P in polys), strict=True)
+    origin = np.sum(starts, axis=0)
+    E = np.concatenate(edges)
+    E = E[np.abs(E).sum(axis=1) > 0]
+    if len(E) == 0:
+        return origin[None, :]
+    ang = np.mod(np.arctan2(E[:, 1], E[:, 0]), 2 * np.pi)
+    E = E[np.argsort(ang, kind="stable")]
+    V = origin + np.concatenate([np.zeros((1, 2)), np.cumsum(E[:-1], axis=0)])
+    return drop_collinear(V)
+
+
+def scale_polytope(vertices: FloatArray, factor: float) -> FloatArray:
+    """``X . dt`` of the paper: every vertex scaled by ``factor`` (> 0)."""
+    return np.asarray(vertices, dtype=float) * factor
+
+
+def mixed_area_matrix(polygons: Sequence[FloatArray], chunk: int = 256) -> FloatArray:
+    """Mixed areas ``V(P_i, P_j)`` of every pair of convex polygons.
+
+    Uses ``V(P, Q) = 1/2 sum_{edges e of Q} h_P(n_e) |e|`` with ``n_e`` the outward unit normal of e
+    (and so ``V(P, P) = A(P)``); vectorised over all pairs.
+
+    Args:
+        polygons: n non-empty convex polygons, ``(N_k, 2)`` CCW vertices.
+
+    Returns:
+        ``(n, n)`` symmetric matrix, in the squared unit of the vertices.
+    """
+    polys = [np.asarray(P, dtype=float).reshape(-1, 2) for P in polygons]
+    n = len(polys)
+    vmax = max(len(P) for P in polys)
+    X = np.empty((n, vmax, 2))
+    W = np.zeros((n, vmax, 2))  # edge e=(ex,ey) -> (ey,-ex): outward normal times length
+    for k, P in enumerate(polys):
+        X[k, : len(P)] = P
+        X[k, len(P) :] = P[0]  # padding with a repeated vertex leaves every max unchanged
+        if len(P) >= 2:
+            e = np.roll(P, -1, axis=0) - P
+            W[k, : len(P), 0] = e[:, 1]
+            W[k, : len(P), 1] = -e[:, 0]
+    out = np.empty((n, n))
+    for s in range(0, n, chunk):
+        # h[i, j, e] = max_v X[i, v] . W[j, e]
+        h = np.einsum("ivd,jed->ijve", X[s : s + chunk], W).max(axis=2)
+        out[s : s + chunk] = 0.5 * h.sum(axis=2)
+    return 0.5 * (out + out.T)
+
+
+def hull_3d(points: FloatArray) -> tuple[FloatArray, float]:
+    """Vertices and volume of the convex hull of 3D points (qhull); flat sets have volume 0."""
+    P = np.asarray(points, dtype=float).reshape(-1, 3)
+    if len(P) < 4:
+        return P, 0.0
+    try:
+        h = ConvexHull(P)
+    except QhullError:
+        return np.unique(P, axis=0), 0.0
+    return P[h.vertices], float(h.volume)
+
+
+def minkowski_sum_3d(polytopes: Sequence[FloatArray]) -> FloatArray:
+    """Minkowski sum of 3D convex polytopes: hull of all vertex sums, folded pairwise.
+
+    Args:
+        polytopes: each ``(N_k, 3)`` vertices.
+
+    Returns:
+        ``(M, 3)`` vertices of the sum (hull vertices only).
+    """
+    polys = [np.asarray(P, dtype=float).reshape(-1, 3) for P in polytopes]
+    if not polys or any(len(P) == 0 for P in polys):
+        return np.zeros((0, 3))
+    acc = polys[0]
+    for P in polys[1:]:
+        acc, _ = hull_3d((acc[:, None, :] + P[None, :, :]).reshape(-1, 3))
+    return acc
+
+
+def polytope_volume_3d(vertices: FloatArray) -> float:
+    """Volume of the convex hull of ``(N, 3)`` vertices."""
+    return hull_3d(vertices)[1]
+
+
+def clip_halfspace_3d(vertices: FloatArray, a: FloatArray, b: float) -> FloatArray:
+    """Vertices of ``conv(vertices) ∩ {x | a . x <= b}`` in 3D.
+
+    The clipped hull is the hull of the kept vertices and of the points where hull edges (of its
+    triangulated facets) cross the plane.
+    """
+    V = np.asarray(vertices, dtype=float).reshape(-1, 3)
+    a = np.asarray(a, dtype=float)
+    d = V @ a - b
+    if np.all(d <= 0):
+        return V
+    if np.all(d > 0) or len(V) < 4:
+        return V[d <= 0]
+    try:
+        simplices = ConvexHull(V).simplices
+    except QhullError:
+        return V[d <= 0]
+    e = np.concatenate([simplices[:, [0, 1]], simplices[:, [1, 2]], simplices[:, [2, 0]]])
+    e = np.unique(np.sort(e, axis=1), axis=0)
+    di, dj = d[e[:, 0]], d[e[:, 1]]
+    c = (di < 0) & (dj > 0) | (di > 0) & (dj < 0)
+    t = di[c] / (di[c] - dj[c])
+    X = V[e[c, 0]] + t[:, None] * (V[e[c, 1]] - V[e[c, 0]])
+    return hull_3d(np.concatenate([V[d <= 0], X]))[0]

@@ -1,0 +1,1 @@
+"""The log layer of DEVELOPERS.md: not built yet (see the open issues)."""
