@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fistool.errors import PolytopeError
-from fistool.geometry.polygon import order_ccw
+from fistool.geometry.polygon import drop_collinear, order_ccw
 
 FloatArray = NDArray[np.float64]
 
@@ -67,12 +67,38 @@ def hrep_to_vrep(A: FloatArray, b: FloatArray) -> FloatArray:
     An, bn = normalize_rows(A, b)
     d = An.shape[1]
     rows = np.hstack([bn[:, None], -An]).tolist()
+    # cddlib in floating point can lose or invent vertices depending on the row order, so three
+    # orders are run and the answer that the valid runs agree on most is kept.
+    results: list[FloatArray] = []
+    errors: list[str] = []
+    for order in _ROW_ORDERS:
+        try:
+            V = _cdd_vertices(rows, d, order)
+            check_vertices(An, bn, V)
+            results.append(V)
+        except PolytopeError as err:
+            if "unbounded" in str(err):
+                raise
+            errors.append(str(err))
+    if not results:
+        raise PolytopeError(
+            f"cddlib gave no consistent vertex set for a {len(bn)}x{d} H-representation "
+            f"({errors[0]}); the constraints are ill-conditioned"
+        )
+    counts = [len(V) for V in results]
+    V = results[max(range(len(results)), key=lambda k: (counts.count(counts[k]), counts[k]))]
+    return order_ccw(V) if d == 2 else V
+
+
+_ROW_ORDERS = (cdd.RowOrderType.MIN_INDEX, cdd.RowOrderType.MAX_CUTOFF, cdd.RowOrderType.MIX_CUTOFF)
+
+
+def _cdd_vertices(rows: list[list[float]], d: int, order: cdd.RowOrderType) -> FloatArray:
     mat = cdd.matrix_from_array(rows, rep_type=cdd.RepType.INEQUALITY)
     try:
-        poly = cdd.polyhedron_from_matrix(mat)
-        gen = cdd.copy_generators(poly)
+        gen = cdd.copy_generators(cdd.polyhedron_from_matrix(mat, row_order=order))
     except (RuntimeError, ValueError) as err:
-        raise PolytopeError(f"cddlib failed on a {len(bn)}x{d} H-representation: {err}") from err
+        raise PolytopeError(f"cddlib failed: {err}") from err
     G = np.array(gen.array, dtype=float).reshape(-1, d + 1)
     if len(G) == 0:
         return np.zeros((0, d))
@@ -80,9 +106,7 @@ def hrep_to_vrep(A: FloatArray, b: FloatArray) -> FloatArray:
         raise PolytopeError(
             "the polytope is unbounded: add bounding constraints (e.g. a force cap)"
         )
-    V = G[:, 1:]
-    check_vertices(An, bn, V)
-    return order_ccw(V) if d == 2 else V
+    return G[:, 1:]
 
 
 def _tol(b: FloatArray) -> FloatArray:
@@ -112,7 +136,27 @@ def vertices_2d_batched(A: FloatArray, b: FloatArray) -> list[FloatArray]:
     pts = np.stack([x, y], axis=-1)  # (B, P, 2)
     tol = _tol(b)[:, None, None]
     feas = ok & np.all(np.einsum("bpd,bmd->bpm", pts, A) <= b[:, None, :] + tol, axis=-1)
-    return [order_ccw(pts[k][feas[k]]) for k in range(len(A))]
+    # Order every batch element's points by angle about their mean, all at once.
+    cnt = np.maximum(feas.sum(axis=1), 1)
+    c = (pts * feas[..., None]).sum(axis=1) / cnt[:, None]  # (B, 2)
+    ang = np.arctan2(pts[..., 1] - c[:, None, 1], pts[..., 0] - c[:, None, 0])
+    ang = np.where(feas, ang, np.inf)
+    order = np.argsort(ang, axis=1, kind="stable")
+    pts = np.take_along_axis(pts, order[..., None], axis=1)
+    feas = np.take_along_axis(feas, order, axis=1)
+    # Points where several lines meet repeat: keep the first of each run of equal points.
+    step = np.abs(np.diff(pts, axis=1, prepend=pts[:, -1:])).max(axis=-1)  # to the previous point
+    prev_feas = np.roll(feas, 1, axis=1)
+    first = np.zeros_like(feas)
+    first[:, 0] = True
+    keep = feas & (first | (step > 10 * tol[..., 0]) | ~prev_feas)
+    out = []
+    for k in range(len(A)):
+        V = pts[k][keep[k]]
+        if len(V) > 1 and np.abs(V[-1] - V[0]).max() <= 10 * tol[k, 0, 0]:
+            V = V[:-1]  # the last run wraps onto the first
+        out.append(V if len(V) < 3 else drop_collinear(V))
+    return out
 
 
 def vertices_3d_batched(A: FloatArray, b: FloatArray) -> list[FloatArray]:
@@ -138,12 +182,12 @@ def vertices_3d_batched(A: FloatArray, b: FloatArray) -> list[FloatArray]:
     pts = np.linalg.solve(M, rhs[..., None])[..., 0]  # (B, T, 3)
     tol = _tol(b)[:, None, None]
     feas = ok & np.all(np.einsum("btd,bmd->btm", pts, A) <= b[:, None, :] + tol, axis=-1)
+    # Drop repeats (several planes through one vertex): only the few feasible points are compared.
     out = []
     for k in range(len(A)):
         P = pts[k][feas[k]]
-        if len(P):
-            s = max(1.0, float(np.abs(P).max()))
-            _, u = np.unique(np.round(P / (1e-8 * s)).astype(np.int64), axis=0, return_index=True)
-            P = P[np.sort(u)]
+        if len(P) > 1:
+            D = np.abs(P[:, None, :] - P[None, :, :]).max(axis=-1)
+            P = P[~np.any(np.tril(D <= 10 * tol[k, 0, 0], -1), axis=1)]
         out.append(P)
     return out

@@ -1,0 +1,98 @@
+"""The command line: happy paths and every bad input, one line and exit code 2."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from fistool.cli import main
+from tests.conftest import QUAD, make_urdf
+
+
+def run(*args: str) -> tuple[int, str, str]:
+    r = CliRunner().invoke(main, list(args))
+    return r.exit_code, r.stdout, r.stderr
+
+
+def test_robots_lists_bundled() -> None:
+    code, out, _ = run("robots")
+    assert code == 0
+    assert "go1" in out and "anymal_c" in out and "LF,RF,LH,RH" in out
+
+
+def test_precompute_writes_tables_summary_and_plots(tmp_path: Path) -> None:
+    out = tmp_path / "go1" / "fis.npz"
+    code, text, _ = run("precompute", "go1", "--nodes", "20", "--out", str(out), "--plot")
+    assert code == 0, text
+    assert out.exists()
+    assert "touchdown x" in text and text.count("\nLF ") == 1
+    for f in ("ffs_fis_LF.png", "ffs_fis_LF.svg", "utility_ratios.png"):
+        assert (out.parent / f).stat().st_size > 1000
+
+
+def test_precompute_custom_urdf_3d(tmp_path: Path) -> None:
+    urdf = tmp_path / "quad.urdf"
+    urdf.write_text(make_urdf(QUAD, abduction=True))
+    code, text, err = run(
+        "precompute",
+        str(urdf),
+        "--hip-height",
+        "0.3",
+        "--dims",
+        "3",
+        "--nodes",
+        "5",
+        "--out",
+        str(tmp_path / "q.npz"),
+    )
+    assert code == 0, err
+    assert "3D" in text
+
+
+def _bad(tmp_path: Path, name: str, text: str) -> str:
+    p = tmp_path / name
+    p.write_text(text)
+    return str(p)
+
+
+@pytest.mark.parametrize(
+    ("case", "match"),
+    [
+        ("notxml", "not a URDF"),
+        ("nofeet", "no detectable feet"),
+        ("noeffort", "no or zero effort"),
+        ("zeroeffort", "no or zero effort"),
+        ("height", "cannot reach a hip height"),
+        ("mu0", "mu = 0.0 is invalid"),
+        ("muneg", "mu = -0.5 is invalid"),
+        ("nodes", "nodes = 1 is invalid"),
+        ("unknown", "unknown robot"),
+        ("missing", "no such file"),
+        ("outdir", "cannot write"),
+    ],
+)
+def test_bad_inputs_one_line_exit_2(tmp_path: Path, case: str, match: str) -> None:
+    quad = _bad(tmp_path, "quad.urdf", make_urdf(QUAD))
+    args = {
+        "notxml": [_bad(tmp_path, "x.urdf", "hello")],
+        "nofeet": [_bad(tmp_path, "nf.urdf", make_urdf(QUAD, foot_suffix="_end"))],
+        "noeffort": [_bad(tmp_path, "ne.urdf", make_urdf(QUAD, effort=None))],
+        "zeroeffort": [_bad(tmp_path, "ze.urdf", make_urdf(QUAD, effort='effort="0"'))],
+        "height": [quad, "--hip-height", "2.0"],
+        "mu0": ["go1", "--mu", "0"],
+        "muneg": ["go1", "--mu", "-0.5"],
+        "nodes": ["go1", "--nodes", "1"],
+        "unknown": ["go3"],
+        "missing": [str(tmp_path / "nope.urdf")],
+        "outdir": ["go1", "--nodes", "5", "--out", str(tmp_path / "quad.urdf" / "t.npz")],
+    }[case]
+    code, out, err = (
+        run("precompute", *args, "--out", str(tmp_path / "t.npz"))
+        if case != "outdir"
+        else run("precompute", *args)
+    )
+    assert code == 2, (out, err)
+    assert err.startswith("error: ") and match in err
+    assert err.count("\n") == 1 and "Traceback" not in err

@@ -1,0 +1,97 @@
+"""Fixtures: tiny robots written as URDF text, so tests do not depend on a vendor's model."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+
+def _inertial(mass: float) -> str:
+    return (
+        f'<inertial><mass value="{mass}"/><origin xyz="0 0 0"/>'
+        '<inertia ixx="1e-3" iyy="1e-3" izz="1e-3" ixy="0" ixz="0" iyz="0"/></inertial>'
+    )
+
+
+def make_urdf(
+    hips: list[tuple[str, float, float]],
+    l1: float = 0.2,
+    l2: float = 0.2,
+    effort: str | None = 'effort="20"',
+    knee_limits: tuple[float, float] = (-2.6, -0.1),
+    abduction: bool = False,
+    foot_suffix: str = "_foot",
+    name: str = "box",
+) -> str:
+    """A box base with one leg per ``(prefix, x, y)``: [abduction], hip pitch, knee, foot frame.
+
+    Leg in the sagittal plane: at zero angles it hangs straight down; knee bends backward for
+    negative angles (like a quadruped's front leg).
+    """
+    eff = f" {effort}" if effort else ""
+    parts = [f'<robot name="{name}"><link name="base">{_inertial(5.0)}</link>']
+    for p, x, y in hips:
+        parent = "base"
+        if abduction:
+            parts.append(
+                f'<joint name="{p}_haa" type="revolute"><parent link="base"/><child link="{p}_hip"/>'
+                f'<origin xyz="{x} {y} 0"/><axis xyz="1 0 0"/>'
+                f'<limit lower="-0.8" upper="0.8" velocity="10"{eff}/></joint>'
+                f'<link name="{p}_hip">{_inertial(0.3)}</link>'
+            )
+            parent, origin = f"{p}_hip", "0 0 0"
+        else:
+            origin = f"{x} {y} 0"
+        parts.append(
+            f'<joint name="{p}_hfe" type="revolute"><parent link="{parent}"/>'
+            f'<child link="{p}_thigh"/><origin xyz="{origin}"/><axis xyz="0 1 0"/>'
+            f'<limit lower="-1.5" upper="1.5" velocity="10"{eff}/></joint>'
+            f'<link name="{p}_thigh">{_inertial(0.5)}</link>'
+            f'<joint name="{p}_kfe" type="revolute"><parent link="{p}_thigh"/>'
+            f'<child link="{p}_calf"/><origin xyz="0 0 {-l1}"/><axis xyz="0 1 0"/>'
+            f'<limit lower="{knee_limits[0]}" upper="{knee_limits[1]}" velocity="10"{eff}/></joint>'
+            f'<link name="{p}_calf">{_inertial(0.2)}</link>'
+            f'<joint name="{p}_foot_fixed" type="fixed"><parent link="{p}_calf"/>'
+            f'<child link="{p}{foot_suffix}"/><origin xyz="0 0 {-l2}"/></joint>'
+            f'<link name="{p}{foot_suffix}">{_inertial(0.01)}</link>'
+        )
+    parts.append("</robot>")
+    return "".join(parts)
+
+
+QUAD = [("FL", 0.2, 0.1), ("FR", 0.2, -0.1), ("HL", -0.2, 0.1), ("HR", -0.2, -0.1)]
+
+
+@pytest.fixture
+def write_urdf(tmp_path: Path):  # type: ignore[no-untyped-def]
+    def write(text: str, name: str = "robot.urdf") -> Path:
+        p = tmp_path / name
+        p.write_text(text)
+        return p
+
+    return write
+
+
+@pytest.fixture
+def quad_urdf(write_urdf):  # type: ignore[no-untyped-def]
+    return write_urdf(make_urdf(QUAD, abduction=True), "quad.urdf")
+
+
+@pytest.fixture
+def planar_leg_urdf(write_urdf):  # type: ignore[no-untyped-def]
+    return write_urdf(make_urdf([("L", 0.0, 0.0)], name="leg"), "leg.urdf")
+
+
+@pytest.fixture(scope="session")
+def go1():  # type: ignore[no-untyped-def]
+    from fistool import load_robot
+
+    return load_robot("go1")
+
+
+@pytest.fixture(scope="session")
+def go1_tables(go1):  # type: ignore[no-untyped-def]
+    from fistool import FISParams, precompute
+
+    return precompute(go1, FISParams(n_nodes=30))

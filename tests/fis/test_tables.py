@@ -1,0 +1,158 @@
+"""Tables and per-tick queries against explicit Minkowski sums; utility properties."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fistool import (
+    BACKWARD,
+    FORWARD,
+    FISParams,
+    FISQuery,
+    bundled_names,
+    chebyshev_radius,
+    combined_fis,
+    load_robot,
+    marginal_utility_explicit,
+    precompute,
+    touchdown_position,
+    utility_profile,
+    volume,
+)
+from fistool.fis import brake_propel_ratio, push_ratio
+from fistool.geometry import contains
+
+rng = np.random.default_rng(3)
+
+
+def explicit_pfis(tables, l: int, x: float, d: int) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """Leg l's pFIS at foot x by explicit sums, interpolated between the bracketing nodes."""
+    P = tables.pfis(tables.legs[l], d)
+    f = np.clip((x - tables.x[l, 0]) / tables.spacing_m[l], 0, tables.n_nodes - 1)
+    i = min(int(f), tables.n_nodes - 2)
+    t = f - i
+    return combined_fis([P[i], P[i + 1]], [1 - t, t])
+
+
+def test_table_volumes_equal_explicit_sums(go1_tables) -> None:  # type: ignore[no-untyped-def]
+    T = go1_tables
+    for l, leg in enumerate(T.legs[:2]):
+        for d in (FORWARD, BACKWARD):
+            P = T.pfis(leg, d)
+            assert [volume(p) for p in P] == pytest.approx(list(T.volume[d, l]), rel=1e-9)
+
+
+@pytest.mark.parametrize("trial", range(6))
+def test_query_matches_explicit_sums(go1_tables, trial: int) -> None:  # type: ignore[no-untyped-def]
+    T = go1_tables
+    q = FISQuery(T)
+    stance = rng.random(4) < 0.75
+    stance[rng.integers(4)] = True
+    x = rng.uniform(T.x[:, 0], T.x[:, -1])
+    td = np.maximum(x, rng.uniform(T.x[:, 0], T.x[:, -1]))
+    d = int(rng.integers(2))
+    if d == BACKWARD:
+        td = np.minimum(x, td)
+    dt = rng.uniform(0.005, 0.05, size=4)
+    impulse = rng.uniform([-50, 0], [50, 300])
+    res = q.evaluate(stance, x, td, d, dt, impulse=impulse)
+    legs = np.flatnonzero(stance)
+    Ps = [explicit_pfis(T, l, x[l], d) for l in legs]
+    assert res.marginal_utility[legs] == pytest.approx(
+        marginal_utility_explicit(Ps, dt[legs]), abs=1e-9
+    )
+    for k, l in enumerate(legs):
+        ref = volume(explicit_pfis(T, l, td[l], d))
+        assert res.utility[l] == pytest.approx(volume(Ps[k]) / ref, rel=1e-9)
+    assert np.all(np.isnan(res.utility[~stance]))
+    C = combined_fis(Ps, dt[legs])
+    assert res.combined_area == pytest.approx(volume(C), rel=1e-9)
+    assert res.margin_Ns == pytest.approx(chebyshev_radius(C, impulse), abs=1e-6)
+    assert res.inside == bool(contains(C, impulse[None])[0])
+
+
+def test_support_membership_equals_polygon_membership(go1_tables) -> None:  # type: ignore[no-untyped-def]
+    T = go1_tables
+    q = FISQuery(T)
+    legs = np.array([0, 1, 3])
+    x = np.array([0.05, -0.1, 0.2])
+    dirs = np.zeros(3, dtype=np.int64)
+    dt = np.full(3, 0.02)
+    C = combined_fis([explicit_pfis(T, l, xl, 0) for l, xl in zip(legs, x, strict=True)], dt)
+    lo, hi = C.min(axis=0), C.max(axis=0)
+    pts = rng.uniform(lo - 10, hi + 10, size=(500, 2))
+    inside = contains(C, pts)
+    assert 50 < inside.sum() < 450
+    got = np.array([q.margin(p, legs, x, dirs, dt) >= -1e-9 for p in pts])
+    assert np.array_equal(got, inside)
+
+
+def test_utility_is_one_at_touchdown_and_non_increasing(go1_tables) -> None:  # type: ignore[no-untyped-def]
+    T = go1_tables
+    for leg in T.legs:
+        U = utility_profile(T, leg, "forward")  # touchdown at the front limit, moving back
+        assert U[-1] == pytest.approx(1.0)
+        assert np.all(np.diff(U) >= -1e-12)
+        Ub = utility_profile(T, leg, "backward")
+        assert Ub[0] == pytest.approx(1.0) and np.all(np.diff(Ub) <= 1e-12)
+    q = FISQuery(T)
+    x = T.x[:, 20].copy()
+    res = q.evaluate(np.ones(4, bool), x, x, 0, 0.02)
+    assert res.utility == pytest.approx(np.ones(4))
+
+
+def test_marginal_utility_single_leg_and_range(go1_tables) -> None:  # type: ignore[no-untyped-def]
+    q = FISQuery(go1_tables)
+    x = go1_tables.x[:, 10].copy()
+    one = q.evaluate(np.array([False, True, False, False]), x, x, 0, 0.02)
+    assert one.marginal_utility[1] == pytest.approx(1.0)
+    for _ in range(20):
+        st = rng.random(4) < 0.6
+        if not st.any():
+            continue
+        r = q.evaluate(st, rng.uniform(go1_tables.x[:, 0], go1_tables.x[:, -1]), x, 0, 0.02)
+        assert np.all((r.marginal_utility[st] >= 0) & (r.marginal_utility[st] <= 1))
+
+
+def test_fis_area_scales_with_dt_squared(go1_tables) -> None:  # type: ignore[no-untyped-def]
+    q = FISQuery(go1_tables)
+    legs, x, d = np.arange(4), go1_tables.x[:, 15].copy(), np.zeros(4, dtype=np.int64)
+    a1 = q.combined_area(legs, x, d, np.full(4, 0.01))
+    assert q.combined_area(legs, x, d, np.full(4, 0.03)) == pytest.approx(9 * a1)
+
+
+def test_tradeoff_ratios_and_touchdown(go1_tables) -> None:  # type: ignore[no-untyped-def]
+    T = go1_tables
+    bp = brake_propel_ratio(T, "forward")
+    assert bp.shape == (4, T.n_nodes) and np.all(bp[np.isfinite(bp)] > 0)
+    # Braking capability grows as the foot lands further ahead of the hip.
+    assert bp[0, -1] > bp[0, T.n_nodes // 2]
+    x_td = touchdown_position(T, "LF", 0.9, "forward")
+    assert T.x[0, 0] <= x_td <= T.x[0, -1]
+    i = np.searchsorted(T.x[0], x_td)
+    assert min(abs(bp[0, i - 1] - 0.9), abs(bp[0, i] - 0.9)) < abs(bp[0, 0] - 0.9)
+    assert push_ratio(T).shape == (4, T.n_nodes)
+
+
+def test_precompute_3d_and_2x2d(go1) -> None:  # type: ignore[no-untyped-def]
+    T3 = precompute(go1, FISParams(n_nodes=6, dims=3))
+    assert T3.volume.shape == (2, 4, 6) and np.all(T3.volume > 0)
+    assert np.all(np.diff(T3.volume[FORWARD, 0]) > 0)
+    assert T3.volume_pos[0, 0, -1] + T3.volume_neg[0, 0, -1] == pytest.approx(
+        T3.volume[0, 0, -1], rel=1e-6
+    )
+
+
+@pytest.mark.parametrize("name", bundled_names())
+def test_every_bundled_robot_precomputes(name: str) -> None:
+    T = precompute(load_robot(name), FISParams(n_nodes=12))
+    assert np.all(T.volume[FORWARD, :, -1] > 0)
+    assert np.all(np.isfinite(T.mixed))
+    assert T.legs == ("LF", "RF", "LH", "RH")
+
+
+def test_friction_off_sets_contain_friction_sets(go1) -> None:  # type: ignore[no-untyped-def]
+    a = precompute(go1, FISParams(n_nodes=8))
+    b = precompute(go1, FISParams(n_nodes=8, friction=False))
+    assert np.all(b.volume >= a.volume - 1e-6)

@@ -1,0 +1,153 @@
+"""Geometry: cdd vs the batched enumerators, Minkowski axioms, mixed areas, clipping."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial import ConvexHull
+
+from fistool.errors import PolytopeError
+from fistool.geometry import (
+    clip_halfplane,
+    contains,
+    edge_normals,
+    hrep_to_vrep,
+    minkowski_sum_2d,
+    minkowski_sum_3d,
+    mixed_area_matrix,
+    order_ccw,
+    polygon_area,
+    polytope_volume_3d,
+    scale_polytope,
+    support,
+    vertices_2d_batched,
+    vertices_3d_batched,
+)
+
+rng = np.random.default_rng(7)
+
+
+def random_polygon(n: int = 7, center: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+    P = rng.normal(size=(n, 2)) + np.asarray(center)
+    return order_ccw(P[ConvexHull(P).vertices])
+
+
+def random_hrep(m: int, d: int) -> tuple[np.ndarray, np.ndarray]:
+    A = rng.normal(size=(m, d))
+    b = rng.uniform(0.5, 2.0, size=m)  # contains the origin
+    box = np.vstack([np.eye(d), -np.eye(d)])  # keep it bounded
+    return np.vstack([A, box]), np.concatenate([b, 3 * np.ones(2 * d)])
+
+
+def same_set(V1: np.ndarray, V2: np.ndarray, tol: float = 1e-7) -> bool:
+    if len(V1) != len(V2):
+        return False
+    d = np.linalg.norm(V1[:, None, :] - V2[None, :, :], axis=-1)
+    return bool(np.all(d.min(axis=1) < tol) and np.all(d.min(axis=0) < tol))
+
+
+def test_batched_2d_matches_cdd() -> None:
+    hreps = [random_hrep(8, 2) for _ in range(30)]
+    A = np.array([h[0] for h in hreps])
+    b = np.array([h[1] for h in hreps])
+    for Vb, (Ai, bi) in zip(vertices_2d_batched(A, b), hreps, strict=True):
+        Vc = hrep_to_vrep(Ai, bi)
+        assert same_set(Vb, Vc)
+        assert polygon_area(Vb) == pytest.approx(polygon_area(Vc))
+        assert polygon_area(Vb) > 0  # CCW
+
+
+def test_batched_3d_matches_cdd() -> None:
+    hreps = [random_hrep(7, 3) for _ in range(15)]
+    A = np.array([h[0] for h in hreps])
+    b = np.array([h[1] for h in hreps])
+    for Vb, (Ai, bi) in zip(vertices_3d_batched(A, b), hreps, strict=True):
+        Vc = hrep_to_vrep(Ai, bi)
+        assert same_set(Vb, Vc)
+
+
+def test_h_v_h_round_trip() -> None:
+    A, b = random_hrep(9, 2)
+    V = hrep_to_vrep(A, b)
+    n = edge_normals(V)
+    V2 = hrep_to_vrep(n, support(V, n))
+    assert same_set(V, V2)
+
+
+def test_empty_and_lower_dimensional_sets_are_results() -> None:
+    # x <= -1 and x >= 1: empty
+    A = np.array([[1.0, 0], [-1, 0], [0, 1], [0, -1]])
+    assert len(hrep_to_vrep(A, np.array([-1.0, -1, 1, 1]))) == 0
+    assert len(vertices_2d_batched(A[None], np.array([[-1.0, -1, 1, 1]]))[0]) == 0
+    # x = 0, |y| <= 1: a segment
+    seg = hrep_to_vrep(A, np.array([0.0, 0, 1, 1]))
+    assert len(seg) == 2 and polygon_area(seg) == 0
+    segb = vertices_2d_batched(A[None], np.array([[0.0, 0, 1, 1]]))[0]
+    assert same_set(seg, segb)
+
+
+def test_unbounded_set_is_a_typed_error() -> None:
+    with pytest.raises(PolytopeError, match="unbounded"):
+        hrep_to_vrep(np.array([[0.0, -1.0]]), np.array([0.0]))
+
+
+@pytest.mark.parametrize("k", [2, 3, 5])
+def test_minkowski_2d_equals_brute_force_hull(k: int) -> None:
+    polys = [random_polygon(rng.integers(3, 9)) for _ in range(k)]
+    S = minkowski_sum_2d(polys)
+    pts = polys[0]
+    for P in polys[1:]:
+        pts = (pts[:, None, :] + P[None, :, :]).reshape(-1, 2)
+    hull = pts[ConvexHull(pts).vertices]
+    assert same_set(S, order_ccw(hull), tol=1e-9)
+
+
+def test_minkowski_axioms() -> None:
+    A, B = random_polygon(6, (1, 2)), random_polygon(8, (-3, 0))
+    AB, BA = minkowski_sum_2d([A, B]), minkowski_sum_2d([B, A])
+    assert same_set(AB, BA)
+    assert polygon_area(AB) >= polygon_area(A) + polygon_area(B)
+    for dt in (0.01, 0.3, 2.0):
+        assert polygon_area(minkowski_sum_2d([scale_polytope(A, dt), scale_polytope(B, dt)])) == (
+            pytest.approx(dt**2 * polygon_area(AB))
+        )
+
+
+def test_minkowski_with_points_and_segments() -> None:
+    A = random_polygon()
+    p = np.array([[2.0, -1.0]])
+    assert same_set(minkowski_sum_2d([A, p]), A + p)
+    seg = np.array([[0.0, 0.0], [1.0, 0.0]])
+    S = minkowski_sum_2d([A, seg])
+    w = A[:, 1].max() - A[:, 1].min()
+    assert polygon_area(S) == pytest.approx(polygon_area(A) + w)
+
+
+def test_mixed_area_quadratic_form_gives_sum_areas() -> None:
+    polys = [random_polygon(rng.integers(3, 8), rng.normal(size=2)) for _ in range(4)]
+    M = mixed_area_matrix(polys)
+    assert np.allclose(M, M.T)
+    assert np.allclose(np.diag(M), [polygon_area(P) for P in polys])
+    s = rng.uniform(0.1, 2.0, size=4)
+    S = minkowski_sum_2d([P * si for P, si in zip(polys, s, strict=True)])
+    assert s @ M @ s == pytest.approx(polygon_area(S))
+
+
+def test_clip_halfplane_and_contains_against_brute_force() -> None:
+    P = random_polygon(9)
+    a, b = np.array([1.0, 0.3]), 0.1
+    C = clip_halfplane(P, a, b)
+    X = rng.uniform(-3, 3, size=(4000, 2))
+    in_p = contains(P, X)
+    in_c = contains(C, X)
+    assert np.array_equal(in_c, in_p & (X @ a <= b))
+    # contains() agrees with qhull's facet equations
+    eq = ConvexHull(P).equations
+    assert np.array_equal(in_p, np.all(X @ eq[:, :2].T + eq[:, 2] <= 1e-12, axis=1))
+
+
+def test_minkowski_3d_volume() -> None:
+    cube = np.array([[x, y, z] for x in (0, 1) for y in (0, 1) for z in (0, 1)], dtype=float)
+    S = minkowski_sum_3d([cube, 2 * cube])
+    assert polytope_volume_3d(S) == pytest.approx(27.0)
+    assert len(S) == 8

@@ -1,0 +1,149 @@
+"""Robot loading: bundled robots, leg discovery and naming, limits, IK and sweeps."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from fistool import (
+    RobotModelError,
+    bundled_names,
+    leg_sweep,
+    load_override,
+    load_robot,
+    restrict_leg_motion,
+)
+from fistool.robot import LegIK
+from tests.conftest import QUAD, make_urdf
+
+
+@pytest.mark.parametrize("name", bundled_names())
+def test_every_bundled_robot_loads_with_four_named_legs(name: str) -> None:
+    r = load_robot(name)
+    assert r.leg_names == ("LF", "RF", "LH", "RH")
+    assert r.mass_kg > 1 and 0.1 < r.hip_height_m < 1.0
+    for leg in r.legs:
+        assert leg.hip_base[0] > 0 if leg.name.endswith("F") else leg.hip_base[0] < 0
+        assert leg.hip_base[1] > 0 if leg.name.startswith("L") else leg.hip_base[1] < 0
+        assert np.all(leg.torque_upper > 0) and np.all(leg.torque_lower < 0)
+    assert r.leg("RF").neighbours == ("LF", "RH")  # footnote 4
+
+
+def test_standing_posture_puts_feet_under_hips_at_nominal_height(go1) -> None:  # type: ignore[no-untyped-def]
+    data = go1.model.createData()
+    pin.framesForwardKinematics(go1.model, data, go1.q_standing)
+    for leg in go1.legs:
+        foot = data.oMf[go1.model.getFrameId(leg.foot_frame)].translation
+        hip = data.oMi[go1.model.getJointId(leg.joint_names[0])].translation
+        assert hip[2] - foot[2] == pytest.approx(go1.hip_height_m, abs=1e-5)
+        assert foot[0] - hip[0] == pytest.approx(0.0, abs=1e-5)
+        assert foot[2] == pytest.approx(0.0, abs=1e-5)  # base height puts the feet on the ground
+
+
+def test_ik_reaches_random_reachable_targets_and_rejects_far_ones(go1) -> None:  # type: ignore[no-untyped-def]
+    leg = go1.leg("LH")
+    ik = LegIK(go1.model, leg)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        q = rng.uniform(leg.q_lower, leg.q_upper)
+        target = ik.foot_rel_hip(q)
+        sol, ok = ik.solve(target, leg.q_standing)
+        if ok:
+            assert np.allclose(ik.foot_rel_hip(sol), target, atol=1e-5)
+            assert np.all(sol >= leg.q_lower) and np.all(sol <= leg.q_upper)
+    _, ok = ik.solve(np.array([0.0, 0.0, -2.0]), leg.q_standing)
+    assert not ok
+
+
+def test_sweep_nodes_are_at_constant_height_and_jacobian_matches_finite_differences(go1) -> None:  # type: ignore[no-untyped-def]
+    leg = go1.leg("LF")
+    s = leg_sweep(go1, leg, 12)
+    ik = LegIK(go1.model, leg)
+    assert np.all(np.diff(s.x) > 0) and s.spacing_m == pytest.approx(s.x[1] - s.x[0])
+    for k in (0, 5, 11):
+        p = ik.foot_rel_hip(s.q[k])
+        assert p == pytest.approx([s.x[k], s.y, -s.height_m], abs=1e-5)
+        eps = 1e-6
+        fd = np.column_stack(
+            [
+                (ik.foot_rel_hip(s.q[k] + eps * e) - ik.foot_rel_hip(s.q[k] - eps * e)) / (2 * eps)
+                for e in np.eye(len(s.q[k]))
+            ]
+        )
+        assert np.allclose(s.jacobian[k], fd, atol=1e-6)
+
+
+def test_injured_leg_has_a_shorter_sweep(go1) -> None:  # type: ignore[no-untyped-def]
+    hurt = restrict_leg_motion(go1, "RH", 0.25)
+    full = leg_sweep(go1, go1.leg("RH"), 10)
+    short = leg_sweep(hurt, hurt.leg("RH"), 10)
+    assert short.x[-1] - short.x[0] < 0.6 * (full.x[-1] - full.x[0])
+    assert hurt.fingerprint != go1.fingerprint
+    assert leg_sweep(hurt, hurt.leg("LF"), 10).x == pytest.approx(
+        leg_sweep(go1, go1.leg("LF"), 10).x
+    )
+
+
+def test_custom_urdf_leaf_feet_and_geometric_names(quad_urdf) -> None:  # type: ignore[no-untyped-def]
+    r = load_robot(quad_urdf, hip_height_m=0.3)
+    assert r.leg_names == ("LF", "RF", "LH", "RH")
+    assert r.leg("LF").foot_frame == "FL_foot" and r.leg("RH").foot_frame == "HR_foot"
+    assert len(r.leg("LF").joint_names) == 3
+
+
+def test_hexapod_names_and_neighbours(write_urdf) -> None:  # type: ignore[no-untyped-def]
+    hips = [
+        (f"{s}{i}", x, y)
+        for i, x in enumerate((0.3, 0.0, -0.3))
+        for s, y in (("a", 0.1), ("b", -0.1))
+    ]
+    r = load_robot(write_urdf(make_urdf(hips)), hip_height_m=0.3)
+    assert sorted(r.leg_names) == ["L1", "L2", "L3", "R1", "R2", "R3"]
+    assert r.leg("L2").neighbours == ("L1", "L3", "R2")
+
+
+def test_feet_option_and_override_file(write_urdf, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    urdf = write_urdf(make_urdf(QUAD, foot_suffix="_tip_link"))
+    feet = ("FL_tip_link", "FR_tip_link", "HL_tip_link", "HR_tip_link")
+    ov = tmp_path / "ov.toml"
+    ov.write_text("mu = 0.8\n[torque_limits_Nm]\nFL_kfe = [-5.0, 9.0]\n")
+    r = load_robot(urdf, feet=feet, override=load_override(ov), hip_height_m=0.3)
+    assert r.mu == 0.8
+    kfe = r.leg("LF").joint_names.index("FL_kfe")
+    assert r.leg("LF").torque_lower[kfe] == -5.0 and r.leg("LF").torque_upper[kfe] == 9.0
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("not xml at all", "not a URDF"),
+        ("<sdf/>", "root element is <sdf>"),
+        (make_urdf(QUAD, foot_suffix="_shin_end"), "no detectable feet"),
+        (make_urdf(QUAD, effort=None), "no or zero effort"),
+        (make_urdf(QUAD, effort='effort="0"'), "no or zero effort"),
+    ],
+)
+def test_bad_urdfs_are_named_errors(write_urdf, text: str, match: str) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(RobotModelError, match=match):
+        load_robot(write_urdf(text), hip_height_m=0.3)
+
+
+def test_unknown_robot_and_unreachable_height(quad_urdf) -> None:  # type: ignore[no-untyped-def]
+    with pytest.raises(RobotModelError, match="bundled: a1, anymal_b"):
+        load_robot("go3")
+    with pytest.raises(RobotModelError, match="cannot reach a hip height"):
+        load_robot(quad_urdf, hip_height_m=0.5)
+
+
+def test_bad_override_files(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    p = tmp_path / "o.toml"
+    for text, match in (
+        ("mu = -1", "positive number"),
+        ("speed = 3", "unknown key"),
+        ("[torque_limits_Nm]\nj = [3, 1]", "lo < hi"),
+        ("mu = ", "not valid TOML"),
+    ):
+        p.write_text(text)
+        with pytest.raises(RobotModelError, match=match):
+            load_override(p)
