@@ -83,3 +83,25 @@ def precompute(
         for p in plot_tables(result.tables, Path(result.path).parent):
             if p.suffix == ".png":
                 click.echo(f"figure: {p}")
+
+
+@main.command()
+@click.argument("tables_file", type=click.Path())
+@click.option("--plot", is_flag=True, help="Draw the figures next to the table file.")
+def inspect(tables_file: str, plot: bool) -> None:
+    """Print the summary of a table file written by `fistool precompute` (no recomputation)."""
+    from fistool.fis.io import load_tables
+    from fistool.fis.summary import format_summary
+
+    tables = load_tables(tables_file)
+    click.echo(format_summary(tables))
+    pk = tables.meta.get("packages", {})
+    click.echo(
+        f"made {tables.meta.get('created')} with " + ", ".join(f"{k} {v}" for k, v in pk.items())
+    )
+    if plot:
+        from fistool.analysis.fis_figures import plot_tables
+
+        for p in plot_tables(tables, Path(tables_file).parent):
+            if p.suffix == ".png":
+                click.echo(f"figure: {p}")

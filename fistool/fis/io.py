@@ -15,6 +15,7 @@ from __future__ import annotations
 import datetime
 import importlib.metadata
 import json
+import os
 import zipfile
 from dataclasses import asdict, fields
 from pathlib import Path
@@ -42,11 +43,27 @@ def _versions() -> dict[str, str]:
     return out
 
 
+def table_path(path: str | Path) -> Path:
+    """The path a table file is written to (``.npz`` appended if missing)."""
+    p = Path(path)
+    return p if p.suffix == ".npz" else p.with_name(p.name + ".npz")
+
+
+def check_writable(path: str | Path) -> Path:
+    """Fail now, not after a long computation, if the table file cannot be written."""
+    p = table_path(path)
+    try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise TableFileError(str(p), f"cannot write: {err.strerror}; choose another --out") from err
+    if p.is_dir() or not os.access(p if p.exists() else p.parent, os.W_OK):
+        raise TableFileError(str(p), "cannot write there; choose another --out")
+    return p
+
+
 def save_tables(tables: FISTables, path: str | Path) -> Path:
     """Write tables to ``path`` (``.npz`` appended if missing); returns the path written."""
-    p = Path(path)
-    if p.suffix != ".npz":
-        p = p.with_name(p.name + ".npz")
+    p = table_path(path)
     meta = {
         "format": FORMAT,
         "version": VERSION,

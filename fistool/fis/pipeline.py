@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from fistool.fis.io import save_tables
+from fistool.fis.io import check_writable, save_tables
 from fistool.fis.summary import format_summary
 from fistool.fis.tables import FISParams, FISTables, precompute
 from fistool.robot import load_override, load_robot
@@ -47,7 +47,7 @@ def run_precompute(
     override = load_override(override_path) if override_path else None
     foot_list = tuple(f.strip() for f in feet.split(",") if f.strip()) if feet else None
     model = load_robot(robot, feet=foot_list, override=override, hip_height_m=hip_height_m)
-    path = Path(out) if out else Path("reports") / model.name / "fis.npz"
+    path = check_writable(Path(out) if out else Path("reports") / model.name / "fis.npz")
     tables = precompute(model, params)
     written = save_tables(tables, path)
     return PrecomputeResult(tables, written, format_summary(tables), float(tables.meta["seconds"]))  # type: ignore[arg-type]

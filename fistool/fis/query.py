@@ -149,10 +149,14 @@ class FISQuery:
             nan = np.array(U)
             return QueryResult(nan, nan.copy(), None if impulse is None else False, None, 0.0)
         xs, tds = np.asarray(x).tolist(), np.asarray(touchdown_x).tolist()
-        ds = [int(direction)] * L if np.ndim(direction) == 0 else np.asarray(direction).tolist()
-        ss = [float(dt)] * L if np.ndim(dt) == 0 else np.asarray(dt).tolist()
+        ds = np.asarray(direction).tolist()
+        ss = np.asarray(dt, dtype=float).tolist()
+        if not isinstance(ds, list):
+            ds = [ds] * L
+        if not isinstance(ss, list):
+            ss = [ss] * L
         x0, delta = self._x0, self._delta
-        top = N - 1.0
+        top, last = N - 1.0, N - 2
         rows: list[int] = []
         rows0: list[int] = []
         w_lo: list[float] = []
@@ -160,17 +164,17 @@ class FISQuery:
         t0s: list[float] = []
         for l in legs:
             base = (ds[l] * L + l) * N
-            for xv, rr, tt in ((xs[l], rows, None), (tds[l], rows0, t0s)):
-                f = (xv - x0[l]) / delta[l]
-                f = 0.0 if f < 0.0 else (top if f > top else f)
-                i = min(int(f), N - 2)
-                rr.append(base + i)
-                if tt is None:
-                    t = f - i
-                    w_lo.append((1.0 - t) * ss[l])
-                    w_hi.append(t * ss[l])
-                else:
-                    tt.append(f - i)
+            f = (xs[l] - x0[l]) / delta[l]
+            f = 0.0 if f < 0.0 else (top if f > top else f)
+            i = int(f) if f < top else last
+            rows.append(base + i)
+            w_hi.append((f - i) * ss[l])
+            w_lo.append(ss[l] - w_hi[-1])
+            f = (tds[l] - x0[l]) / delta[l]
+            f = 0.0 if f < 0.0 else (top if f > top else f)
+            i = int(f) if f < top else last
+            rows0.append(base + i)
+            t0s.append(f - i)
         C = self._C
         R = np.array(rows + [r + 1 for r in rows])
         w = np.array(w_lo + w_hi)

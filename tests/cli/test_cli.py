@@ -96,3 +96,18 @@ def test_bad_inputs_one_line_exit_2(tmp_path: Path, case: str, match: str) -> No
     assert code == 2, (out, err)
     assert err.startswith("error: ") and match in err
     assert err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_inspect_reads_tables_back(tmp_path: Path) -> None:
+    out = tmp_path / "t.npz"
+    assert run("precompute", "a1", "--nodes", "8", "--out", str(out))[0] == 0
+    code, text, _ = run("inspect", str(out))
+    assert code == 0 and "a1: 4 legs, 2D, 8 nodes" in text and "pin " in text
+
+
+@pytest.mark.parametrize("content", [b"", b"not a zip", b"PK\x03\x04\x14\x00broken"])
+def test_inspect_corrupted_table_file(tmp_path: Path, content: bytes) -> None:
+    p = tmp_path / "bad.npz"
+    p.write_bytes(content)
+    code, _, err = run("inspect", str(p))
+    assert code == 2 and "corrupted or not a fistool table file" in err and err.count("\n") == 1
