@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -356,7 +356,7 @@ def load_robot(
                 f"limits (reach about {reach:.3f} m); choose a smaller --hip-height",
             )
         q_stand[list(leg.q_idx)] = ql
-        new_legs.append(_replace_standing(leg, ql))
+        new_legs.append(replace(leg, q_standing=ql))
     q_stand[2] = hip_height_m - float(np.mean([leg.hip_base[2] for leg in new_legs]))
 
     fp = hashlib.sha256(text.encode() + repr(ov).encode() + repr(feet_list).encode()).hexdigest()
@@ -378,20 +378,12 @@ def _reference_configurations(model: pin.Model) -> dict[str, FloatArray]:
     return {str(e.key()): np.array(e.data(), dtype=float) for e in model.referenceConfigurations}
 
 
-def _replace_standing(leg: Leg, q_leg: FloatArray) -> Leg:
-    from dataclasses import replace
-
-    return replace(leg, q_standing=q_leg)
-
-
 def restrict_leg_motion(robot: RobotModel, leg_name: str, half_range_rad: float) -> RobotModel:
     """The robot with one leg's range of motion restricted to ``q_standing +- half_range_rad``.
 
     This is how an "injured" leg is modelled: the FIS sweep of that leg shrinks with its joint
     limits, and the simulator uses the same limits.
     """
-    from dataclasses import replace
-
     if half_range_rad <= 0:
         raise RobotModelError(robot.name, f"injury half range {half_range_rad} rad: expected > 0")
     leg = robot.leg(leg_name)

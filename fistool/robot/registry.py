@@ -1,7 +1,8 @@
 """The legged robots bundled through example-robot-data, found from the installed distribution.
 
 example-robot-data 6 ships no Python loader, so its ``robots/`` folder is located from the
-distribution's file list; ``package://example-robot-data/...`` URIs resolve against its parent.
+distribution's file list. The FIS needs kinematics only, so meshes (``package://`` URIs) are not
+resolved here.
 """
 
 from __future__ import annotations
@@ -103,8 +104,3 @@ def bundled_paths(name: str) -> tuple[Path, Path | None]:
     r = BUNDLED[name]
     base = robots_dir()
     return base / r.urdf, (base / r.srdf if r.srdf else None)
-
-
-def package_dirs() -> list[str]:
-    """Folders against which ``package://`` URIs resolve (the parent of example-robot-data)."""
-    return [str(robots_dir().parent.parent)]

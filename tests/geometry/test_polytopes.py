@@ -46,24 +46,19 @@ def same_set(V1: np.ndarray, V2: np.ndarray, tol: float = 1e-7) -> bool:
     return bool(np.all(d.min(axis=1) < tol) and np.all(d.min(axis=0) < tol))
 
 
-def test_batched_2d_matches_cdd() -> None:
-    hreps = [random_hrep(8, 2) for _ in range(30)]
+@pytest.mark.parametrize(
+    ("dims", "enumerate_batch"), [(2, vertices_2d_batched), (3, vertices_3d_batched)]
+)
+def test_batched_enumeration_matches_cdd(dims: int, enumerate_batch) -> None:  # type: ignore[no-untyped-def]
+    hreps = [random_hrep(9 - dims, dims) for _ in range(30)]
     A = np.array([h[0] for h in hreps])
     b = np.array([h[1] for h in hreps])
-    for Vb, (Ai, bi) in zip(vertices_2d_batched(A, b), hreps, strict=True):
+    for Vb, (Ai, bi) in zip(enumerate_batch(A, b), hreps, strict=True):
         Vc = hrep_to_vrep(Ai, bi)
         assert same_set(Vb, Vc)
-        assert polygon_area(Vb) == pytest.approx(polygon_area(Vc))
-        assert polygon_area(Vb) > 0  # CCW
-
-
-def test_batched_3d_matches_cdd() -> None:
-    hreps = [random_hrep(7, 3) for _ in range(15)]
-    A = np.array([h[0] for h in hreps])
-    b = np.array([h[1] for h in hreps])
-    for Vb, (Ai, bi) in zip(vertices_3d_batched(A, b), hreps, strict=True):
-        Vc = hrep_to_vrep(Ai, bi)
-        assert same_set(Vb, Vc)
+        if dims == 2:
+            assert polygon_area(Vb) == pytest.approx(polygon_area(Vc))
+            assert polygon_area(Vb) > 0  # CCW
 
 
 def test_h_v_h_round_trip() -> None:
