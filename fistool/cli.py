@@ -91,14 +91,11 @@ def precompute(
 def inspect(tables_file: str, plot: bool) -> None:
     """Print the summary of a table file written by `fistool precompute` (no recomputation)."""
     from fistool.fis.io import load_tables
-    from fistool.fis.summary import format_summary
+    from fistool.fis.summary import format_provenance, format_summary
 
     tables = load_tables(tables_file)
     click.echo(format_summary(tables))
-    pk = tables.meta.get("packages", {})
-    click.echo(
-        f"made {tables.meta.get('created')} with " + ", ".join(f"{k} {v}" for k, v in pk.items())
-    )
+    click.echo(format_provenance(tables))
     if plot:
         from fistool.analysis.fis_figures import plot_tables
 

@@ -76,6 +76,14 @@ class FISQuery:
         self._C = self.C.tolist()
         self._x0 = self.x0.tolist()
         self._delta = self.delta.tolist()
+        self._top = N - 1.0
+
+    def _row(self, l: int, x: float, d: int) -> tuple[int, float]:
+        """Scalar :meth:`rows` for one leg, in Python floats (the per-tick path)."""
+        f = (x - self._x0[l]) / self._delta[l]
+        f = 0.0 if f < 0.0 else (self._top if f > self._top else f)
+        i = int(f) if f < self._top else self.N - 2
+        return (d * self.L + l) * self.N + i, f - i
 
     def rows(
         self, legs: NDArray[np.int64], x: FloatArray, direction: NDArray[np.int64]
@@ -140,7 +148,7 @@ class FISQuery:
         """
         # This runs every control tick: scalar work stays in Python floats, and the tables are
         # touched by one fancy-index gather each (numpy's per-call cost dominates at this size).
-        L, N = self.L, self.N
+        L = self.L
         U = [float("nan")] * L
         Us = [float("nan")] * L
         legs = [l for l, on in enumerate(stance.tolist()) if on]
@@ -155,26 +163,19 @@ class FISQuery:
             ds = [ds] * L
         if not isinstance(ss, list):
             ss = [ss] * L
-        x0, delta = self._x0, self._delta
-        top, last = N - 1.0, N - 2
         rows: list[int] = []
         rows0: list[int] = []
         w_lo: list[float] = []
         w_hi: list[float] = []
         t0s: list[float] = []
         for l in legs:
-            base = (ds[l] * L + l) * N
-            f = (xs[l] - x0[l]) / delta[l]
-            f = 0.0 if f < 0.0 else (top if f > top else f)
-            i = int(f) if f < top else last
-            rows.append(base + i)
-            w_hi.append((f - i) * ss[l])
+            r, t = self._row(l, xs[l], ds[l])
+            rows.append(r)
+            w_hi.append(t * ss[l])
             w_lo.append(ss[l] - w_hi[-1])
-            f = (tds[l] - x0[l]) / delta[l]
-            f = 0.0 if f < 0.0 else (top if f > top else f)
-            i = int(f) if f < top else last
-            rows0.append(base + i)
-            t0s.append(f - i)
+            r, t = self._row(l, tds[l], ds[l])
+            rows0.append(r)
+            t0s.append(t)
         C = self._C
         R = np.array(rows + [r + 1 for r in rows])
         w = np.array(w_lo + w_hi)

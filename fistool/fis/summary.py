@@ -60,3 +60,11 @@ def format_summary(tables: FISTables, speed_mps: float = REFERENCE_SPEED_MPS) ->
             f"{r['fis_backward']:>10.4g} {r['touchdown_x_m']:>+11.3f}"
         )
     return "\n".join(lines)
+
+
+def format_provenance(tables: FISTables) -> str:
+    """When and with which package versions a loaded table file was made."""
+    packages = tables.meta.get("packages", {})
+    assert isinstance(packages, dict)
+    made = ", ".join(f"{k} {v}" for k, v in packages.items())
+    return f"made {tables.meta.get('created')} with {made}"
