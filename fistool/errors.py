@@ -41,3 +41,27 @@ class TableFileError(FistoolError):
         self.path = path
         self.reason = reason
         super().__init__(f"{path}: {reason}")
+
+
+class ScenarioError(FistoolError):
+    """A scenario file is missing, malformed, or names an unknown key or a value of the wrong type."""
+
+    def __init__(self, file: str, key: str, expected: str) -> None:
+        self.file = file
+        self.key = key
+        self.expected = expected
+        where = f"{file}: {key}" if key else file
+        super().__init__(f"{where}: {expected}")
+
+
+class SimulationError(FistoolError):
+    """The simulator cannot be built or run for this robot (e.g. MuJoCo rejects the model)."""
+
+
+class LogFormatError(FistoolError):
+    """A file is not an MCAP log, or not one fistool wrote, or cannot be written."""
+
+    def __init__(self, path: str, reason: str) -> None:
+        self.path = path
+        self.reason = reason
+        super().__init__(f"{path}: {reason}")

@@ -1,0 +1,242 @@
+"""Collision shapes of a robot, read from its URDF and attached to Pinocchio's joints.
+
+The simulator builds its geoms from these, so it sees the same links, at the same places, as the
+planner. Meshes are resolved from ``package://`` URIs (example-robot-data's share folder, the
+URDF's folder and its parents) or paths relative to the URDF; formats MuJoCo cannot read
+(``.dae``) are reported as dropped rather than guessed at.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from fistool.robot.model import RobotModel
+
+FloatArray = NDArray[np.float64]
+MESH_FORMATS = (".stl", ".obj", ".msh")
+DEFAULT_FOOT_RADIUS_M = 0.02
+
+
+@dataclass(frozen=True)
+class CollisionShape:
+    """One collision primitive or mesh, placed in the frame of a Pinocchio joint.
+
+    Attributes:
+        link: URDF link it belongs to.
+        joint_id: Pinocchio joint whose body carries the link (1 = base).
+        pos: ``(3,)`` shape origin in the joint frame, m.
+        rot: ``(3, 3)`` shape orientation in the joint frame.
+        kind: ``"box" | "cylinder" | "sphere" | "mesh"``.
+        size: box full extents ``(3,)``, cylinder ``(radius, length)``, sphere ``(radius,)``, m;
+            mesh: scale ``(3,)``.
+        mesh_file: resolved mesh path (meshes only).
+    """
+
+    link: str
+    joint_id: int
+    pos: FloatArray
+    rot: FloatArray
+    kind: str
+    size: tuple[float, ...]
+    mesh_file: str | None = None
+
+
+@dataclass(frozen=True)
+class RobotCollisions:
+    """A robot's collision shapes and its feet's contact radii."""
+
+    shapes: tuple[CollisionShape, ...]
+    foot_radius_m: dict[str, float]  # per leg name
+    dropped: tuple[str, ...]  # one line per shape that could not be used, with why
+
+
+def _floats(s: str | None, n: int, default: float = 0.0) -> list[float]:
+    if not s:
+        return [default] * n
+    v = [float(x) for x in s.split()]
+    return v if len(v) == n else [default] * n
+
+
+def _search_roots(urdf: Path) -> list[Path]:
+    roots = list(urdf.resolve().parents)
+    try:
+        from fistool.robot.registry import robots_dir
+
+        share = robots_dir().parent.parent
+        roots.insert(0, share)
+    except Exception:  # example-robot-data absent: user URDFs still resolve locally
+        pass
+    return roots
+
+
+def resolve_mesh(filename: str, urdf: Path) -> Path | None:
+    """Local path of a URDF mesh reference, or None when it cannot be found."""
+    if filename.startswith("file://"):
+        p = Path(filename[7:])
+        return p if p.exists() else None
+    if filename.startswith("package://"):
+        rest = filename[len("package://") :]
+        pkg, _, sub = rest.partition("/")
+        for root in _search_roots(urdf):
+            for cand in (root / pkg / sub, root / sub):
+                if cand.exists():
+                    return cand
+        return None
+    p = Path(filename)
+    p = p if p.is_absolute() else urdf.parent / p
+    return p if p.exists() else None
+
+
+def robot_collisions(robot: RobotModel) -> RobotCollisions:
+    """Collision shapes of ``robot`` placed on its Pinocchio joints, and each foot's radius.
+
+    A foot's radius is that of a sphere on the foot's link centred within 1 mm of the foot
+    frame; that sphere becomes the contact sphere and is not repeated among the shapes.
+    """
+    model = robot.model
+    urdf = Path(robot.source)
+    root = ET.fromstring(urdf.read_text())
+    foot_links = {}
+    for leg in robot.legs:
+        f = model.frames[model.getFrameId(leg.foot_frame)]
+        foot_links[leg.name] = (f.parentJoint, f.placement)
+    shapes: list[CollisionShape] = []
+    dropped: list[str] = []
+    radius: dict[str, float] = {}
+    for link in root.iter("link"):
+        name = link.get("name", "")
+        if not model.existFrame(name, pin.FrameType.BODY):
+            continue
+        frame = model.frames[model.getFrameId(name, pin.FrameType.BODY)]
+        for col in link.iter("collision"):
+            geom = col.find("geometry")
+            if geom is None or len(geom) == 0:
+                continue
+            org = col.find("origin")
+            xyz = _floats(org.get("xyz") if org is not None else None, 3)
+            rpy = _floats(org.get("rpy") if org is not None else None, 3)
+            local = pin.SE3(pin.rpy.rpyToMatrix(*rpy), np.array(xyz))
+            place = frame.placement * local
+            g = geom[0]
+            kind, size, mesh = g.tag, (), None
+            if kind == "box":
+                size = tuple(_floats(g.get("size"), 3))
+            elif kind == "cylinder":
+                size = (float(g.get("radius", 0)), float(g.get("length", 0)))
+            elif kind == "sphere":
+                size = (float(g.get("radius", 0)),)
+            elif kind == "mesh":
+                fn = g.get("filename", "")
+                path = resolve_mesh(fn, urdf)
+                if path is None:
+                    dropped.append(f"{name}: mesh {fn} not found")
+                    continue
+                scale = np.array(_floats(g.get("scale"), 3, 1.0))
+                if path.suffix.lower() == ".dae":
+                    box = collada_bounds(path)
+                    if box is None:
+                        dropped.append(f"{name}: mesh {path.name} has no readable vertices")
+                        continue
+                    lo, hi = box[0] * scale, box[1] * scale
+                    place = place * pin.SE3(np.eye(3), 0.5 * (lo + hi))
+                    kind, size = "box", tuple(float(x) for x in np.abs(hi - lo))
+                    dropped.append(f"{name}: mesh {path.name} replaced by its bounding box")
+                elif path.suffix.lower() not in MESH_FORMATS:
+                    dropped.append(f"{name}: mesh {path.name} ({path.suffix}) unreadable by MuJoCo")
+                    continue
+                else:
+                    size, mesh = tuple(float(x) for x in scale), str(path)
+            else:
+                dropped.append(f"{name}: unsupported geometry <{kind}>")
+                continue
+            if kind == "sphere":
+                foot = _foot_of(frame.parentJoint, place, foot_links)
+                if foot is not None:
+                    radius[foot] = size[0]
+                    continue
+            shapes.append(
+                CollisionShape(
+                    name,
+                    frame.parentJoint,
+                    np.array(place.translation),
+                    np.array(place.rotation),
+                    kind,
+                    size,
+                    mesh,
+                )
+            )
+    for leg in robot.legs:
+        radius.setdefault(leg.name, DEFAULT_FOOT_RADIUS_M)
+    return RobotCollisions(tuple(shapes), radius, tuple(dropped))
+
+
+def collada_bounds(path: Path) -> tuple[FloatArray, FloatArray] | None:
+    """Axis-aligned bounds ``(lo, hi)`` of the geometry a COLLADA file's scene places, m.
+
+    MuJoCo reads no COLLADA; a box of the mesh's extent keeps the link collidable (enough for
+    fall detection). Node ``<matrix>``, ``<translate>`` and ``<scale>`` transforms and the
+    ``<unit meter>`` are applied; geometry not instanced by a scene node is used untransformed.
+    """
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError):
+        return None
+    unit = root.find(".//{*}asset/{*}unit")
+    meter = float(unit.get("meter", 1.0)) if unit is not None else 1.0
+    sources = {el.get("id"): el for el in root.iter() if el.tag.endswith("}source")}
+    geoms: dict[str, FloatArray] = {}
+    for g in root.iter():
+        if not g.tag.endswith("}geometry"):
+            continue
+        for inp in g.iter():
+            if inp.tag.endswith("}input") and inp.get("semantic") == "POSITION":
+                src = sources.get((inp.get("source") or "").lstrip("#"))
+                fa = None if src is None else src.find("{*}float_array")
+                if fa is not None and fa.text:
+                    v = np.array(fa.text.split(), dtype=float)
+                    if v.size and v.size % 3 == 0:
+                        geoms[g.get("id", "")] = v.reshape(-1, 3)
+    if not geoms:
+        return None
+    pts: list[FloatArray] = []
+
+    def walk(node: ET.Element, T: FloatArray) -> None:
+        for ch in node:
+            tag = ch.tag.rsplit("}", 1)[-1]
+            if tag == "matrix" and ch.text:
+                T = T @ np.array(ch.text.split(), dtype=float).reshape(4, 4)
+            elif tag == "translate" and ch.text:
+                M = np.eye(4)
+                M[:3, 3] = np.array(ch.text.split(), dtype=float)
+                T = T @ M
+            elif tag == "scale" and ch.text:
+                T = T @ np.diag([*np.array(ch.text.split(), dtype=float), 1.0])
+        for ch in node:
+            tag = ch.tag.rsplit("}", 1)[-1]
+            if tag == "instance_geometry":
+                v = geoms.get((ch.get("url") or "").lstrip("#"))
+                if v is not None:
+                    pts.append(v @ T[:3, :3].T + T[:3, 3])
+            elif tag == "node":
+                walk(ch, T)
+
+    for scene in root.iter():
+        if scene.tag.endswith("}visual_scene"):
+            walk(scene, np.eye(4))
+    if not pts:
+        pts = list(geoms.values())
+    allp = np.vstack(pts) * meter
+    return allp.min(axis=0), allp.max(axis=0)
+
+
+def _foot_of(joint: int, place: pin.SE3, feet: dict[str, tuple[int, pin.SE3]]) -> str | None:
+    for leg, (j, fp) in feet.items():
+        if j == joint and np.linalg.norm(place.translation - fp.translation) < 1e-3:
+            return leg
+    return None

@@ -1,0 +1,105 @@
+"""Planner and simulator are one robot: Pinocchio and MuJoCo agree on mass, CoM and feet."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from fistool.robot import bundled_names, load_robot
+from fistool.sim.mjcf import (
+    actuated_q_indices,
+    compile_spec,
+    pin_to_qpos,
+    robot_spec,
+    sim_index,
+    valid_inertia,
+)
+
+
+def _random_q(robot, rng):
+    model = robot.model
+    q = robot.q_standing.copy()
+    q[:3] = rng.uniform(-1, 1, 3)
+    quat = rng.normal(size=4)
+    q[3:7] = quat / np.linalg.norm(quat)
+    for leg in robot.legs:
+        q[list(leg.q_idx)] = rng.uniform(leg.q_lower, leg.q_upper)
+    assert model.nq == len(q)
+    return q
+
+
+@pytest.mark.parametrize("name", bundled_names())
+def test_pinocchio_and_mujoco_agree(name):
+    robot = load_robot(name)
+    rs = robot_spec(robot)
+    m = compile_spec(rs)
+    d = mujoco.MjData(m)
+    idx = sim_index(rs, m)
+    model, data = robot.model, robot.model.createData()
+    assert abs(m.body_subtreemass[idx.base_body_id] - pin.computeTotalMass(model)) < 1e-6
+    rng = np.random.default_rng(7)
+    qj = actuated_q_indices(robot)
+    vj = [model.joints[model.getJointId(n)].idx_v for n in rs.joint_names]
+    for _ in range(5):
+        q = _random_q(robot, rng)
+        d.qpos[:] = pin_to_qpos(q, robot, idx, m.nq)
+        mujoco.mj_forward(m, d)
+        com = pin.centerOfMass(model, data, q)
+        np.testing.assert_allclose(d.subtree_com[idx.base_body_id], com, atol=1e-6)
+        pin.computeJointJacobians(model, data, q)
+        pin.framesForwardKinematics(model, data, q)
+        R = data.oMi[1].rotation
+        for k, leg in enumerate(robot.legs):
+            fid = model.getFrameId(leg.foot_frame)
+            p = data.oMf[fid].translation
+            np.testing.assert_allclose(d.geom_xpos[idx.foot_geom_ids[k]], p, atol=1e-6)
+            Jp = pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]
+            jacp = np.zeros((3, m.nv))
+            mujoco.mj_jac(m, d, jacp, None, p, idx.foot_body_ids[k])
+            # Free joint: MuJoCo's linear dofs are world-frame, Pinocchio's are base-frame.
+            np.testing.assert_allclose(jacp[:, :3], Jp[:, :3] @ R.T, atol=1e-6)
+            np.testing.assert_allclose(jacp[:, 3:6], Jp[:, 3:6], atol=1e-6)
+            np.testing.assert_allclose(jacp[:, idx.dof_adr], Jp[:, vj], atol=1e-6)
+        assert len(qj) == len(idx.qpos_adr)
+
+
+def test_joint_limits_and_actuators_follow_the_leg():
+    robot = load_robot("go1")
+    rs = robot_spec(robot)
+    m = compile_spec(rs)
+    idx = sim_index(rs, m)
+    k = 0
+    for leg in robot.legs:
+        for i, jn in enumerate(leg.joint_names):
+            j = m.joint(jn).id
+            np.testing.assert_allclose(m.jnt_range[j], [leg.q_lower[i], leg.q_upper[i]])
+            a = idx.actuator_ids[rs.joint_names.index(jn)]
+            np.testing.assert_allclose(
+                m.actuator_ctrlrange[a], [leg.torque_lower[i], leg.torque_upper[i]]
+            )
+            k += 1
+    assert k == m.nu == 12
+
+
+def test_inertia_repair_keeps_valid_tensors_and_fixes_bad_ones():
+    good = np.diag([0.1, 0.2, 0.25])
+    fixed, changed = valid_inertia(good)
+    assert not changed
+    np.testing.assert_allclose(fixed, good)
+    bad = np.diag([0.0, 0.01, 0.5])  # rod-like: breaks the triangle inequality
+    fixed, changed = valid_inertia(bad)
+    w = np.linalg.eigvalsh(fixed)
+    assert changed and w[0] > 0 and w[0] + w[1] >= w[2] - 1e-12
+    assert np.isclose(w[2], 0.5)
+
+
+def test_collada_meshes_become_boxes_not_silence():
+    robot = load_robot("hyq")
+    rs = robot_spec(robot)
+    compile_spec(rs)
+    trunk = [s for s in rs.collisions.shapes if s.link == "trunk"]
+    assert trunk and trunk[0].kind == "box"
+    assert 0.5 < trunk[0].size[0] < 2.0  # metres, not the file's millimetres
+    assert any("bounding box" in n for n in rs.notes)
