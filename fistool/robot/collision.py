@@ -49,11 +49,20 @@ class CollisionShape:
 
 @dataclass(frozen=True)
 class RobotCollisions:
-    """A robot's collision shapes and its feet's contact radii."""
+    """A robot's collision shapes and its feet's contact spheres.
+
+    Attributes:
+        shapes: every collision shape but the foot spheres.
+        foot_radius_m: contact sphere radius per leg name, m.
+        foot_center: contact sphere centre per leg name, ``(3,)`` in the frame of the joint
+            carrying the foot, m (the URDF's foot sphere, else the foot frame's origin).
+        dropped: one line per shape that could not be used as given, with why.
+    """
 
     shapes: tuple[CollisionShape, ...]
-    foot_radius_m: dict[str, float]  # per leg name
-    dropped: tuple[str, ...]  # one line per shape that could not be used, with why
+    foot_radius_m: dict[str, float]
+    foot_center: dict[str, FloatArray]
+    dropped: tuple[str, ...]
 
 
 def _floats(s: str | None, n: int, default: float = 0.0) -> list[float]:
@@ -94,10 +103,12 @@ def resolve_mesh(filename: str, urdf: Path) -> Path | None:
 
 
 def robot_collisions(robot: RobotModel) -> RobotCollisions:
-    """Collision shapes of ``robot`` placed on its Pinocchio joints, and each foot's radius.
+    """Collision shapes of ``robot`` placed on its Pinocchio joints, and each foot's sphere.
 
-    A foot's radius is that of a sphere on the foot's link centred within 1 mm of the foot
-    frame; that sphere becomes the contact sphere and is not repeated among the shapes.
+    A foot's contact sphere is the URDF sphere on the body carrying the foot frame that lies
+    nearest the frame (the frame inside or on the sphere, within 5 mm); vendors put the frame at
+    the sphere's centre (Unitree) or at its bottom (ANYbotics). It is not repeated among the
+    shapes. Without one, a sphere of :data:`DEFAULT_FOOT_RADIUS_M` is centred on the frame.
     """
     model = robot.model
     urdf = Path(robot.source)
@@ -109,6 +120,8 @@ def robot_collisions(robot: RobotModel) -> RobotCollisions:
     shapes: list[CollisionShape] = []
     dropped: list[str] = []
     radius: dict[str, float] = {}
+    center: dict[str, FloatArray] = {}
+    best: dict[str, float] = {}
     for link in root.iter("link"):
         name = link.get("name", "")
         if not model.existFrame(name, pin.FrameType.BODY):
@@ -156,9 +169,11 @@ def robot_collisions(robot: RobotModel) -> RobotCollisions:
                 dropped.append(f"{name}: unsupported geometry <{kind}>")
                 continue
             if kind == "sphere":
-                foot = _foot_of(frame.parentJoint, place, foot_links)
-                if foot is not None:
+                foot, gap = _foot_of(frame.parentJoint, place, size[0], foot_links)
+                if foot is not None and gap < best.get(foot, np.inf):
+                    best[foot] = gap
                     radius[foot] = size[0]
+                    center[foot] = np.array(place.translation)
                     continue
             shapes.append(
                 CollisionShape(
@@ -173,7 +188,8 @@ def robot_collisions(robot: RobotModel) -> RobotCollisions:
             )
     for leg in robot.legs:
         radius.setdefault(leg.name, DEFAULT_FOOT_RADIUS_M)
-    return RobotCollisions(tuple(shapes), radius, tuple(dropped))
+        center.setdefault(leg.name, np.array(foot_links[leg.name][1].translation))
+    return RobotCollisions(tuple(shapes), radius, center, tuple(dropped))
 
 
 def collada_bounds(path: Path) -> tuple[FloatArray, FloatArray] | None:
@@ -235,8 +251,12 @@ def collada_bounds(path: Path) -> tuple[FloatArray, FloatArray] | None:
     return allp.min(axis=0), allp.max(axis=0)
 
 
-def _foot_of(joint: int, place: pin.SE3, feet: dict[str, tuple[int, pin.SE3]]) -> str | None:
+def _foot_of(
+    joint: int, place: pin.SE3, r: float, feet: dict[str, tuple[int, pin.SE3]]
+) -> tuple[str | None, float]:
+    """The leg whose foot frame lies inside (or within 5 mm of) this sphere, and how far."""
     for leg, (j, fp) in feet.items():
-        if j == joint and np.linalg.norm(place.translation - fp.translation) < 1e-3:
-            return leg
-    return None
+        d = float(np.linalg.norm(place.translation - fp.translation))
+        if j == joint and d <= r + 5e-3:
+            return leg, d
+    return None, np.inf

@@ -34,6 +34,8 @@ class SimParams:
 
     Attributes:
         timestep_s: physics step (1-2 ms suits legged robots with stiff contacts).
+        contact_timeconst_s: contact stiffness as MuJoCo's ``solref`` time constant (>= 2
+            timesteps); MuJoCo's default 0.02 s lets a foot sink about 1 cm.
         impratio: frictional-to-normal impedance ratio; > 1 makes elliptic cones stick better.
         joint_armature_kgm2: reflected rotor inertia added to every leg joint.
         joint_damping_Nms: viscous joint damping, N m s/rad.
@@ -41,6 +43,7 @@ class SimParams:
     """
 
     timestep_s: float = 0.001
+    contact_timeconst_s: float = 0.005
     impratio: float = 10.0
     joint_armature_kgm2: float = 0.01
     joint_damping_Nms: float = 0.1
@@ -159,9 +162,10 @@ def robot_spec(robot: RobotModel, params: SimParams | None = None) -> RobotSpec:
                 act.ctrlrange = [float(tlo), float(thi)]
                 act.ctrllimited = mujoco.mjtLimited.mjLIMITED_TRUE
             else:
-                lo, hi = model.lowerPositionLimit[model.joints[j].idx_q], model.upperPositionLimit[
-                    model.joints[j].idx_q
-                ]
+                lo, hi = (
+                    model.lowerPositionLimit[model.joints[j].idx_q],
+                    model.upperPositionLimit[model.joints[j].idx_q],
+                )
                 if np.isfinite(lo) and np.isfinite(hi) and hi > lo:
                     js.range = [float(lo), float(hi)]
                 notes.append(f"joint {name} belongs to no leg: passive")
@@ -188,6 +192,7 @@ def robot_spec(robot: RobotModel, params: SimParams | None = None) -> RobotSpec:
             conaffinity=WORLD_CONTYPE,
             rgba=[0.55, 0.58, 0.62, 1.0],
             group=1,
+            solref=[params.contact_timeconst_s, 1.0],
         )
         if s.kind == "box":
             g = body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=0.5 * np.array(s.size), **kw)
@@ -212,7 +217,7 @@ def robot_spec(robot: RobotModel, params: SimParams | None = None) -> RobotSpec:
             name=gname,
             type=mujoco.mjtGeom.mjGEOM_SPHERE,
             size=[col.foot_radius_m[leg.name], 0, 0],
-            pos=np.array(f.placement.translation),
+            pos=col.foot_center[leg.name],
             contype=ROBOT_CONTYPE,
             conaffinity=WORLD_CONTYPE,
             condim=3,
@@ -220,6 +225,11 @@ def robot_spec(robot: RobotModel, params: SimParams | None = None) -> RobotSpec:
             rgba=[0.1, 0.1, 0.1, 1.0],
             mass=0.0,
             density=0.0,
+            solref=[params.contact_timeconst_s, 1.0],
+        )
+        # The foot frame itself (the planner's contact point), for tests and logs.
+        bodies[f.parentJoint].add_site(
+            name=f"site_{leg.name}", pos=np.array(f.placement.translation)
         )
         foot_geoms[leg.name] = gname
 
@@ -245,6 +255,7 @@ class SimIndex:
         actuator_ids: ``(nj,)`` actuator of each of those joints.
         foot_geom_ids: ``(n_legs,)`` contact sphere of each leg, in the robot's leg order.
         foot_body_ids: ``(n_legs,)`` body carrying each contact sphere.
+        foot_site_ids: ``(n_legs,)`` site at each foot frame (the planner's contact point).
         base_body_id: the floating base.
         robot_geom_ids: every geom of the robot (for fall detection).
     """
@@ -254,6 +265,7 @@ class SimIndex:
     actuator_ids: NDArray[np.int64]
     foot_geom_ids: NDArray[np.int64]
     foot_body_ids: NDArray[np.int64]
+    foot_site_ids: NDArray[np.int64]
     base_body_id: int
     robot_geom_ids: NDArray[np.int64]
 
@@ -276,6 +288,7 @@ def sim_index(rs: RobotSpec, m: mujoco.MjModel) -> SimIndex:
         actuator_ids=np.array([m.actuator(n).id for n in rs.joint_names]),
         foot_geom_ids=np.array(feet),
         foot_body_ids=np.array([m.geom_bodyid[g] for g in feet]),
+        foot_site_ids=np.array([m.site(f"site_{leg.name}").id for leg in rs.robot.legs]),
         base_body_id=base,
         robot_geom_ids=np.array([g for g in range(m.ngeom) if m.geom_bodyid[g] in robot_bodies]),
     )

@@ -54,7 +54,7 @@ def test_pinocchio_and_mujoco_agree(name):
         for k, leg in enumerate(robot.legs):
             fid = model.getFrameId(leg.foot_frame)
             p = data.oMf[fid].translation
-            np.testing.assert_allclose(d.geom_xpos[idx.foot_geom_ids[k]], p, atol=1e-6)
+            np.testing.assert_allclose(d.site_xpos[idx.foot_site_ids[k]], p, atol=1e-6)
             Jp = pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]
             jacp = np.zeros((3, m.nv))
             mujoco.mj_jac(m, d, jacp, None, p, idx.foot_body_ids[k])

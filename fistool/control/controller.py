@@ -1,0 +1,325 @@
+"""The leg controller: state in, joint torques out, once per control tick.
+
+Stance legs share the body wrench through :class:`~fistool.control.balance.ForceQP`; swing
+legs track :func:`~fistool.control.swing.swing_reference` with Cartesian PD plus gravity
+feed-forward; a :class:`~fistool.control.gait.GaitScheduler` decides lift-offs and touchdown
+targets. A swing ends at foot contact after half its nominal time (early contact), or, when the
+ground is lower than expected, after the foot has reached down for a further half swing.
+It never touches the simulator: it could run on hardware with a state estimator in front.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from fistool.control.balance import GRAVITY, BalanceGains, ForceQP
+from fistool.control.gait import (
+    TROT_OFFSETS,
+    WALK_OFFSETS,
+    ClockedScheduler,
+    GaitContext,
+    GaitScheduler,
+    LegStatus,
+    StandScheduler,
+)
+from fistool.control.kinematics import Kinematics
+from fistool.control.state import STANCE, SWING, Command, RobotState, yaw_of
+from fistool.control.swing import swing_reference
+from fistool.errors import ParameterError
+from fistool.robot.model import RobotModel
+
+FloatArray = NDArray[np.float64]
+CONTROLLERS = ("stand", "baseline-trot", "baseline-walk")
+
+
+@dataclass(frozen=True)
+class ControllerParams:
+    """Controller settings; defaults suit the bundled quadrupeds.
+
+    Attributes:
+        kind: ``"stand" | "baseline-trot" | "baseline-walk"`` (``"utility"`` in the FIS issue).
+        rate_hz: control rate (the simulator holds torques between ticks).
+        swing_time_s: nominal swing duration.
+        stance_time_s: nominal stance duration of the clocked gaits (default 0.3 s trot,
+            0.75 s walk).
+        step_height_m: swing apex height (default 0.25 x hip height).
+        raibert_gain: velocity-error foot-placement gain, in units of sqrt(h/g).
+        max_step_frac: largest touchdown distance from the hip, fraction of the hip height.
+        start_delay_s: stand still this long before the first step.
+        swing_kp_per_kg: Cartesian swing stiffness per kg of robot mass, N/m/kg.
+        swing_damping_ratio: swing damping, relative to critical for a leg's own mass.
+        surface_filter_hz: cut-off of the low-pass filter on the surface-velocity estimate.
+        balance: stance PD gains and QP limits.
+    """
+
+    kind: str = "baseline-trot"
+    rate_hz: float = 500.0
+    swing_time_s: float = 0.25
+    stance_time_s: float | None = None
+    step_height_m: float | None = None
+    raibert_gain: float = 0.5
+    max_step_frac: float = 0.6
+    start_delay_s: float = 0.3
+    swing_kp_per_kg: float = 40.0
+    swing_damping_ratio: float = 0.7
+    surface_filter_hz: float = 5.0
+    balance: BalanceGains = field(default_factory=BalanceGains)
+
+    def __post_init__(self) -> None:
+        if self.kind not in CONTROLLERS:
+            raise ParameterError("controller.kind", self.kind, f"one of {', '.join(CONTROLLERS)}")
+        for name in ("rate_hz", "swing_time_s", "swing_kp_per_kg", "max_step_frac"):
+            v = getattr(self, name)
+            if not np.isfinite(v) or v <= 0:
+                raise ParameterError(f"controller.{name}", v, "a positive number")
+        for name in ("stance_time_s", "step_height_m"):
+            v = getattr(self, name)
+            if v is not None and (not np.isfinite(v) or v <= 0):
+                raise ParameterError(f"controller.{name}", v, "a positive number")
+
+
+def make_scheduler(robot: RobotModel, p: ControllerParams) -> tuple[GaitScheduler, float]:
+    """The scheduler named by ``p.kind`` and the stance time it uses."""
+    names = robot.leg_names
+    max_step = p.max_step_frac * robot.hip_height_m
+    if p.kind == "stand":
+        return StandScheduler(), p.stance_time_s or 0.3
+    if p.kind == "baseline-trot":
+        st = p.stance_time_s or 0.3
+        offs = TROT_OFFSETS
+    else:
+        st = p.stance_time_s or 3.0 * p.swing_time_s
+        offs = WALK_OFFSETS
+    sched = ClockedScheduler(
+        p.kind, offs, names, p.swing_time_s, st, p.start_delay_s, p.raibert_gain, max_step
+    )
+    return sched, st
+
+
+class Controller:
+    """Torques for ``robot`` from its state and a velocity command.
+
+    Call :meth:`step` at ``params.rate_hz``; it returns ``(tau, terms)``: ``(nj,)`` joint torques
+    (N m, actuated joints in Pinocchio's velocity order) and the named internals to log.
+    """
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        params: ControllerParams | None = None,
+        scheduler: GaitScheduler | None = None,
+    ) -> None:
+        self.robot = robot
+        self.p = params or ControllerParams()
+        sched, stance_time = make_scheduler(robot, self.p)
+        self.scheduler = scheduler or sched
+        self.stance_time_s = stance_time
+        self.kin = Kinematics(robot)
+        n_legs = len(robot.legs)
+        hips = np.array([leg.hip_base for leg in robot.legs])
+        # Limits in actuated-joint order (leg order, hip to foot).
+        order = np.argsort(np.concatenate(self.kin.leg_cols))
+        self.tau_lo = np.concatenate([leg.torque_lower for leg in robot.legs])[order]
+        self.tau_hi = np.concatenate([leg.torque_upper for leg in robot.legs])[order]
+        self.qp = ForceQP(
+            robot.mass_kg,
+            robot.mu,
+            self.p.balance,
+            float(np.ptp(hips[:, 0])) / 2 or 0.2,
+            self.kin.leg_cols,
+            0.5 * (self.tau_hi - self.tau_lo),
+        )
+        self.legs = [LegStatus() for _ in range(n_legs)]
+        self.dt = 1.0 / self.p.rate_hz
+        self.step_height = self.p.step_height_m or 0.25 * robot.hip_height_m
+        self.kp_swing = self.p.swing_kp_per_kg * robot.mass_kg
+        leg_mass = [self._leg_mass(leg.joint_names) for leg in robot.legs]
+        self.kd_swing = [
+            2 * self.p.swing_damping_ratio * np.sqrt(self.kp_swing * m) for m in leg_mass
+        ]
+        self.base_height = float(robot.q_standing[2])
+        self.Ig = self._centroidal_inertia()
+        self.surface_vel = np.zeros(3)
+        self.alpha_surface = 1 - np.exp(-2 * np.pi * self.p.surface_filter_hz * self.dt)
+        self.tau = np.zeros(len(self.kin.act_v))
+        self._ref_xy: FloatArray | None = None
+        self._ref_yaw = 0.0
+
+    def _leg_mass(self, joints: tuple[str, ...]) -> float:
+        m = self.robot.model
+        return float(sum(m.inertias[m.getJointId(j)].mass for j in joints[1:])) or 0.1
+
+    def _centroidal_inertia(self) -> FloatArray:
+        import pinocchio as pin
+
+        data = self.robot.model.createData()
+        pin.ccrba(self.robot.model, data, self.robot.q_standing, np.zeros(self.robot.model.nv))
+        return np.array(data.Ig.inertia)
+
+    def reset(self, s: RobotState) -> None:
+        """Start from state ``s`` with every foot in stance."""
+        self.kin.update(s)
+        for k, st in enumerate(self.legs):
+            st.mode, st.since_s, st.steps = STANCE, s.t_s, 0
+            st.liftoff_pos = self.kin.foot_pos[k].copy()
+            st.target = self.kin.foot_pos[k].copy()
+        self._ref_xy = s.base_pos[:2].copy()
+        self._ref_yaw = yaw_of(self.kin.R)
+
+    def step(self, s: RobotState, cmd: Command) -> tuple[FloatArray, dict[str, Any]]:
+        if self._ref_xy is None:
+            self.reset(s)
+        kin = self.kin
+        kin.update(s)
+        t = s.t_s
+        yaw = yaw_of(kin.R)
+        cy, sy = np.cos(yaw), np.sin(yaw)
+        v_cmd = np.array([cy * cmd.vx_mps - sy * cmd.vy_mps, sy * cmd.vx_mps + cy * cmd.vy_mps, 0])
+
+        stance_mask = [st.mode == STANCE for st in self.legs]
+        if any(stance_mask):
+            vs = kin.foot_vel[stance_mask].mean(axis=0)
+            vs[2] = 0.0
+            self.surface_vel += self.alpha_surface * (vs - self.surface_vel)
+
+        ctx = GaitContext(
+            s,
+            kin,
+            cmd,
+            self.legs,
+            v_cmd,
+            self.surface_vel,
+            self.p.swing_time_s,
+            self.stance_time_s,
+            self.robot.hip_height_m,
+        )
+        # Swing endings: early contact, or late and reaching down.
+        T = self.p.swing_time_s
+        contact = s.foot_contact.tolist()
+        for k, st in enumerate(self.legs):
+            if st.mode == SWING:
+                phase = (t - st.since_s) / T
+                if (contact[k] and phase > 0.5) or phase > 1.5:
+                    st.mode, st.since_s, st.steps = STANCE, t, st.steps + 1
+        for k in self.scheduler.liftoffs(ctx):
+            st = self.legs[k]
+            if st.mode == STANCE:
+                st.mode, st.since_s = SWING, t
+                st.liftoff_pos = kin.foot_pos[k].copy()
+
+        stance_mask = [st.mode == STANCE for st in self.legs]
+        wrench = self._body_wrench(s, v_cmd, cmd, stance_mask)
+        gravity = kin.gravity
+        if any(stance_mask):
+            forces = self.qp.solve(
+                wrench,
+                kin.foot_pos - kin.com,
+                kin.J,
+                gravity,
+                self.tau_lo,
+                self.tau_hi,
+                stance_mask,
+            )
+        else:
+            forces = np.zeros((len(self.legs), 3))
+        tau = np.empty_like(gravity)
+        foot_pos = kin.foot_pos.tolist()
+        foot_vel = kin.foot_vel.tolist()
+        kp = self.kp_swing
+        for k, st in enumerate(self.legs):
+            cols = kin.leg_cols[k]
+            if st.mode == STANCE:
+                tau[cols] = gravity[cols] - forces[k] @ kin.J[k]
+                continue
+            st.target = self.scheduler.touchdown_target(ctx, k)
+            phase = (t - st.since_s) / T
+            p_ref, v_ref = swing_reference(
+                st.liftoff_pos.tolist(), st.target.tolist(), phase, self.step_height, T
+            )
+            if phase > 1.0:  # ground lower than expected: keep reaching down
+                p_ref[2] -= (phase - 1.0) * T * 0.5
+                v_ref[2] = -0.5
+            kd = self.kd_swing[k]
+            p, v = foot_pos[k], foot_vel[k]
+            F = np.array([kp * (p_ref[i] - p[i]) + kd * (v_ref[i] - v[i]) for i in range(3)])
+            tau[cols] = gravity[cols] + F @ kin.J[k]
+        np.clip(tau, self.tau_lo, self.tau_hi, out=tau)
+        self.tau = tau
+        return tau, self._terms(wrench, forces, t)
+
+    def _body_wrench(
+        self, s: RobotState, v_cmd: FloatArray, cmd: Command, stance: list[bool]
+    ) -> FloatArray:
+        g = self.p.balance
+        kin = self.kin
+        assert self._ref_xy is not None
+        dt = self.dt
+        vcx, vcy, _ = v_cmd.tolist()
+        px, py, pz = s.base_pos.tolist()
+        vx, vy, vz = s.base_lin_vel.tolist()
+        rx, ry = self._ref_xy.tolist()
+        rx, ry = rx + vcx * dt, ry + vcy * dt
+        ex, ey = rx - px, ry - py
+        n = (ex * ex + ey * ey) ** 0.5
+        if n > g.max_xy_error_m:  # pushed away: the reference follows
+            f = g.max_xy_error_m / n
+            ex, ey = ex * f, ey * f
+            rx, ry = px + ex, py + ey
+        self._ref_xy[:] = (rx, ry)
+        self._ref_yaw += cmd.yaw_rate_rps * dt
+        if any(stance):
+            zs = [z for z, st in zip(kin.foot_pos[:, 2].tolist(), stance, strict=True) if st]
+            ground = sum(zs) / len(zs)
+        else:
+            ground = pz - self.base_height
+        ax = g.kp_xy * ex + g.kd_xy * (vcx - vx)
+        ay = g.kp_xy * ey + g.kd_xy * (vcy - vy)
+        az = g.kp_height * (ground + self.base_height - pz) - g.kd_height * vz
+        # Attitude error: rotation vector (small-angle) of R_des R^T, R_des the yaw reference.
+        c, sn = np.cos(self._ref_yaw), np.sin(self._ref_yaw)
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = kin.R.tolist()
+        # Skew part of E = R_des R^T, written out (R_des's last row is [0, 0, 1]).
+        e = [
+            0.5 * (r12 - (sn * r20 + c * r21)),
+            0.5 * ((c * r20 - sn * r21) - r02),
+            0.5 * ((sn * r00 + c * r01) - (c * r10 - sn * r11)),
+        ]
+        wx, wy, wz = s.base_ang_vel.tolist()
+        alpha = np.array(
+            [
+                g.kp_att * e[0] - g.kd_att * wx,
+                g.kp_att * e[1] - g.kd_att * wy,
+                g.kp_att * e[2] + g.kd_att * (cmd.yaw_rate_rps - wz),
+            ]
+        )
+        I_world = kin.R @ self.Ig @ kin.R.T
+        m = self.robot.mass_kg
+        wrench = np.empty(6)
+        wrench[:3] = (m * ax, m * ay, m * (az + GRAVITY))
+        wrench[3:] = I_world @ alpha
+        return wrench
+
+    def _terms(self, wrench: FloatArray, forces: FloatArray, t: float) -> dict[str, Any]:
+        legs = {}
+        f = forces.tolist()
+        for k, name in enumerate(self.robot.leg_names):
+            st = self.legs[k]
+            legs[name] = {
+                "swing": int(st.mode == SWING),
+                "mode_time_s": t - st.since_s,
+                "steps": st.steps,
+                "target": st.target.tolist(),
+                "force_cmd": f[k],
+            }
+        return {
+            "scheduler": self.scheduler.name,
+            "legs": legs,
+            "wrench_cmd": wrench.tolist(),
+            "surface_vel": self.surface_vel.tolist(),
+            "qp_iterations": self.qp.last_iterations,
+            **{f"gait_{k}": v for k, v in self.scheduler.terms().items()},
+        }

@@ -1,0 +1,191 @@
+"""Gait schedulers: which legs lift off now, and where a swinging foot should land.
+
+A scheduler is the one part of the controller that differs between the conventional, clocked
+gaits here and the utility-driven gait of the FIS controller: everything else (stance QP, swing
+tracking, contact handling) is shared. The controller asks it every tick.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from fistool.control.kinematics import Kinematics
+from fistool.control.state import STANCE, SWING, Command, RobotState
+
+FloatArray = NDArray[np.float64]
+GRAVITY = 9.81
+
+
+@dataclass
+class LegStatus:
+    """What the controller knows of one leg's gait state.
+
+    Attributes:
+        mode: ``"stance"`` or ``"swing"``.
+        since_s: time the current mode began, s.
+        liftoff_pos: ``(3,)`` foot position at the last lift-off, world, m.
+        target: ``(3,)`` current touchdown target, world, m.
+        steps: completed swings.
+    """
+
+    mode: str = STANCE
+    since_s: float = 0.0
+    liftoff_pos: FloatArray = field(default_factory=lambda: np.zeros(3))
+    target: FloatArray = field(default_factory=lambda: np.zeros(3))
+    steps: int = 0
+
+
+@dataclass
+class GaitContext:
+    """Everything a scheduler may look at in one tick.
+
+    Attributes:
+        state, kin, cmd: the state, its kinematics and the command.
+        legs: each leg's :class:`LegStatus`, in the robot's leg order.
+        v_cmd_world: ``(3,)`` commanded velocity, world, m/s.
+        surface_vel: ``(3,)`` velocity of the ground under the stance feet, estimated from leg
+            kinematics (stance foot velocities), world, m/s. Zero on still ground; the belt speed on
+            a treadmill.
+        swing_time_s, stance_time_s: nominal durations.
+        hip_height_m: nominal hip height.
+    """
+
+    state: RobotState
+    kin: Kinematics
+    cmd: Command
+    legs: list[LegStatus]
+    v_cmd_world: FloatArray
+    surface_vel: FloatArray
+    swing_time_s: float
+    stance_time_s: float
+    hip_height_m: float
+
+
+class GaitScheduler(Protocol):
+    """The interface between the controller and a gait: lift-offs and touchdown targets."""
+
+    name: str
+
+    def liftoffs(self, ctx: GaitContext) -> list[int]:
+        """Legs (indices) that should start a swing now; only stance legs are considered."""
+        ...
+
+    def touchdown_target(self, ctx: GaitContext, leg: int) -> FloatArray:
+        """``(3,)`` touchdown target of swinging leg ``leg``, world, m (re-planned every tick)."""
+        ...
+
+    def terms(self) -> dict[str, float]:
+        """Scheduler internals to log this tick (numbers only)."""
+        ...
+
+
+def raibert_target(ctx: GaitContext, leg: int, gain: float, max_step_m: float) -> FloatArray:
+    """Raibert-style foot placement over a possibly moving surface.
+
+    The foot lands ahead of where its hip will be at touchdown by half the stance travel,
+    ``(v_base - v_surface) T_stance / 2``, plus a correction ``gain sqrt(h/g) (v - v_cmd)`` that
+    steps toward a velocity error; the step is limited to ``max_step_m`` from the hip. The foot's
+    standing lateral offset from its hip is kept, in the heading frame.
+    """
+    s, kin = ctx.state, ctx.kin
+    status = ctx.legs[leg]
+    remaining = max(ctx.swing_time_s - (s.t_s - status.since_s), 0.0)
+    vx, vy, _ = s.base_lin_vel.tolist()
+    hx, hy, _ = kin.hip_pos[leg].tolist()
+    c, sn = float(kin.R[0, 0]), float(kin.R[1, 0])
+    norm = (c * c + sn * sn) ** 0.5 or 1.0
+    off_y = kin.robot.legs[leg].foot_offset_y
+    hx += vx * remaining - sn / norm * off_y
+    hy += vy * remaining + c / norm * off_y
+    sx, sy, _ = ctx.surface_vel.tolist()
+    cx, cy, _ = ctx.v_cmd_world.tolist()
+    k = gain * (ctx.hip_height_m / GRAVITY) ** 0.5
+    half = 0.5 * ctx.stance_time_s
+    dx = half * (vx - sx) + k * (vx - cx)
+    dy = half * (vy - sy) + k * (vy - cy)
+    n = (dx * dx + dy * dy) ** 0.5
+    if n > max_step_m:
+        dx, dy = dx * max_step_m / n, dy * max_step_m / n
+    return np.array([hx + dx, hy + dy, float(status.liftoff_pos[2])])
+
+
+TROT_OFFSETS = {"LF": 0.0, "RH": 0.0, "RF": 0.5, "LH": 0.5}
+WALK_OFFSETS = {"LH": 0.0, "LF": 0.25, "RH": 0.5, "RF": 0.75}  # lateral-sequence walk
+
+
+class StandScheduler:
+    """Never steps: all feet stay in stance (the QP alone balances the robot)."""
+
+    name = "stand"
+
+    def liftoffs(self, ctx: GaitContext) -> list[int]:
+        return []
+
+    def touchdown_target(self, ctx: GaitContext, leg: int) -> FloatArray:
+        return ctx.legs[leg].liftoff_pos
+
+    def terms(self) -> dict[str, float]:
+        return {}
+
+
+class ClockedScheduler:
+    """Time-based gait: each leg lifts off at a fixed phase of a fixed period.
+
+    The conventional baseline the utility controller is compared with. ``offsets`` gives each
+    leg's lift-off phase in [0, 1); the period is swing + stance time.
+    """
+
+    def __init__(
+        self,
+        name: str,
+        offsets: dict[str, float],
+        leg_names: tuple[str, ...],
+        swing_time_s: float,
+        stance_time_s: float,
+        start_s: float,
+        raibert_gain: float,
+        max_step_m: float,
+    ) -> None:
+        self.name = name
+        self.offsets = [offsets.get(n, i / len(leg_names)) for i, n in enumerate(leg_names)]
+        self.period = swing_time_s + stance_time_s
+        self.start_s = start_s
+        self.gain = raibert_gain
+        self.max_step_m = max_step_m
+        self.last_cycle = [-1] * len(leg_names)
+        self.phase = 0.0
+
+    def liftoffs(self, ctx: GaitContext) -> list[int]:
+        t = ctx.state.t_s - self.start_s
+        if t < 0:
+            return []
+        self.phase = (t / self.period) % 1.0
+        out = []
+        for i, off in enumerate(self.offsets):
+            x = t / self.period - off
+            cycle = int(np.floor(x))
+            if cycle >= 0 and cycle != self.last_cycle[i] and ctx.legs[i].mode == STANCE:
+                self.last_cycle[i] = cycle
+                out.append(i)
+        return out
+
+    def touchdown_target(self, ctx: GaitContext, leg: int) -> FloatArray:
+        return raibert_target(ctx, leg, self.gain, self.max_step_m)
+
+    def terms(self) -> dict[str, float]:
+        return {"phase": self.phase}
+
+
+__all__ = [
+    "SWING",
+    "ClockedScheduler",
+    "GaitContext",
+    "GaitScheduler",
+    "LegStatus",
+    "StandScheduler",
+    "raibert_target",
+]
