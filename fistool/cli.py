@@ -102,3 +102,77 @@ def inspect(tables_file: str, plot: bool) -> None:
         for p in plot_tables(tables, Path(tables_file).parent):
             if p.suffix == ".png":
                 click.echo(f"figure: {p}")
+
+
+@main.group()
+def run() -> None:
+    """Run experiments in simulation."""
+
+
+@run.command("scenario")
+@click.argument("name_or_file", required=False)
+@click.option("--list", "list_", is_flag=True, help="List the shipped scenarios and exit.")
+@click.option("--robot", default=None, help="Robot (bundled name or URDF), overriding the file.")
+@click.option(
+    "--controller",
+    default=None,
+    help="stand | baseline-trot | baseline-walk, overriding the file.",
+)
+@click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help="Override a key (dotted).")
+@click.option("--seed", type=int, default=None, help="Seed (sensor noise).")
+@click.option("--out", type=click.Path(), default=None, help="Log file [logs/NAME-...mcap].")
+@click.option("--viewer", is_flag=True, help="Watch in MuJoCo's viewer (needs a display).")
+@click.option("--video", type=click.Path(), default=None, help="Render an animated GIF.")
+@click.option("--quiet", is_flag=True, help="No progress bar.")
+def run_scenario_cmd(
+    name_or_file: str | None,
+    list_: bool,
+    robot: str | None,
+    controller: str | None,
+    sets: tuple[str, ...],
+    seed: int | None,
+    out: str | None,
+    viewer: bool,
+    video: str | None,
+    quiet: bool,
+) -> None:
+    """Run scenario NAME_OR_FILE (a shipped name such as `trot`, or a TOML file) and log it."""
+    from fistool.log.record import format_run, format_scenario_list, run_and_log
+
+    if list_:
+        click.echo(format_scenario_list())
+        return
+    if not name_or_file:
+        raise click.UsageError("give a scenario name or file (see --list)")
+    bar = None
+    state = {"done": 0}
+
+    def progress(t: float, duration: float) -> None:
+        nonlocal bar
+        if quiet:
+            return
+        if bar is None:
+            bar = click.progressbar(
+                length=int(duration * 1000), label="simulating", file=sys.stderr
+            )
+            bar.__enter__()
+        ms = int(t * 1000)
+        bar.update(ms - state["done"])
+        state["done"] = ms
+
+    try:
+        result = run_and_log(
+            name_or_file,
+            sets,
+            robot=robot,
+            controller=controller,
+            seed=seed,
+            out=out,
+            progress=progress,
+            viewer=viewer,
+            video=video,
+        )
+    finally:
+        if bar is not None:
+            bar.__exit__(None, None, None)
+    click.echo(format_run(result))

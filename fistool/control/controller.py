@@ -42,7 +42,6 @@ class ControllerParams:
 
     Attributes:
         kind: ``"stand" | "baseline-trot" | "baseline-walk"`` (``"utility"`` in the FIS issue).
-        rate_hz: control rate (the simulator holds torques between ticks).
         swing_time_s: nominal swing duration.
         stance_time_s: nominal stance duration of the clocked gaits (default 0.3 s trot,
             0.75 s walk).
@@ -57,7 +56,6 @@ class ControllerParams:
     """
 
     kind: str = "baseline-trot"
-    rate_hz: float = 500.0
     swing_time_s: float = 0.25
     stance_time_s: float | None = None
     step_height_m: float | None = None
@@ -72,7 +70,7 @@ class ControllerParams:
     def __post_init__(self) -> None:
         if self.kind not in CONTROLLERS:
             raise ParameterError("controller.kind", self.kind, f"one of {', '.join(CONTROLLERS)}")
-        for name in ("rate_hz", "swing_time_s", "swing_kp_per_kg", "max_step_frac"):
+        for name in ("swing_time_s", "swing_kp_per_kg", "max_step_frac"):
             v = getattr(self, name)
             if not np.isfinite(v) or v <= 0:
                 raise ParameterError(f"controller.{name}", v, "a positive number")
@@ -103,7 +101,8 @@ def make_scheduler(robot: RobotModel, p: ControllerParams) -> tuple[GaitSchedule
 class Controller:
     """Torques for ``robot`` from its state and a velocity command.
 
-    Call :meth:`step` at ``params.rate_hz``; it returns ``(tau, terms)``: ``(nj,)`` joint torques
+    Call :meth:`step` at ``rate_hz`` (the simulator or the robot holds the torques between
+    ticks); it returns ``(tau, terms)``: ``(nj,)`` joint torques
     (N m, actuated joints in Pinocchio's velocity order) and the named internals to log.
     """
 
@@ -112,6 +111,7 @@ class Controller:
         robot: RobotModel,
         params: ControllerParams | None = None,
         scheduler: GaitScheduler | None = None,
+        rate_hz: float = 500.0,
     ) -> None:
         self.robot = robot
         self.p = params or ControllerParams()
@@ -134,7 +134,7 @@ class Controller:
             0.5 * (self.tau_hi - self.tau_lo),
         )
         self.legs = [LegStatus() for _ in range(n_legs)]
-        self.dt = 1.0 / self.p.rate_hz
+        self.dt = 1.0 / rate_hz
         self.step_height = self.p.step_height_m or 0.25 * robot.hip_height_m
         self.kp_swing = self.p.swing_kp_per_kg * robot.mass_kg
         leg_mass = [self._leg_mass(leg.joint_names) for leg in robot.legs]

@@ -33,7 +33,6 @@ class SimParams:
     """Physics settings of the simulator.
 
     Attributes:
-        timestep_s: physics step (1-2 ms suits legged robots with stiff contacts).
         contact_timeconst_s: contact stiffness as MuJoCo's ``solref`` time constant (>= 2
             timesteps); MuJoCo's default 0.02 s lets a foot sink about 1 cm.
         impratio: frictional-to-normal impedance ratio; > 1 makes elliptic cones stick better.
@@ -42,7 +41,6 @@ class SimParams:
         solver_iterations: constraint solver iterations.
     """
 
-    timestep_s: float = 0.001
     contact_timeconst_s: float = 0.005
     impratio: float = 10.0
     joint_armature_kgm2: float = 0.01
@@ -104,8 +102,12 @@ def valid_inertia(I: FloatArray) -> tuple[FloatArray, bool]:
     return (V * w2) @ V.T, changed
 
 
-def robot_spec(robot: RobotModel, params: SimParams | None = None) -> RobotSpec:
+def robot_spec(
+    robot: RobotModel, params: SimParams | None = None, timestep_s: float = 0.001
+) -> RobotSpec:
     """An ``MjSpec`` holding ``robot`` (free-floating base at the standing pose) and its options.
+
+    ``timestep_s`` is the physics step; 1-2 ms suits legged robots with stiff contacts.
 
     Raises:
         SimulationError: a joint type the simulator cannot represent.
@@ -117,7 +119,7 @@ def robot_spec(robot: RobotModel, params: SimParams | None = None) -> RobotSpec:
     spec.modelname = robot.name
     spec.compiler.autolimits = True
     spec.compiler.degree = False  # ranges in rad, as everywhere in fistool
-    spec.option.timestep = params.timestep_s
+    spec.option.timestep = timestep_s
     spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
     spec.option.impratio = params.impratio
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST

@@ -1,0 +1,132 @@
+"""MCAP log writer: the runner's tick sink.
+
+JSON messages (orjson) with JSON schemas, chosen over protobuf by ``benchmarks/bench_log.py``:
+both write far above real time here, JSON needs no generated code for the per-tick record,
+keeps every field visible to Foxglove and pandas alike, and stays readable without fistool.
+log_time = publish_time = simulated time. The file is flushed every simulated second (the
+runner calls :meth:`McapSink.flush`), so a killed run loses at most that; a finished run ends
+with a ``summary`` metadata record and MCAP's footer.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import orjson
+from mcap.writer import CompressionType, Writer
+
+from fistool.errors import LogFormatError
+from fistool.log.schema import (
+    FRAME_TRANSFORM_SCHEMA,
+    META_NAME,
+    MJCF_ATTACHMENT,
+    PROFILE,
+    STATE_SCHEMA_NAME,
+    STATE_TOPIC,
+    SUMMARY_NAME,
+    TF_TOPIC,
+    json_schema_of,
+)
+
+
+def check_log_path(path: str | Path) -> Path:
+    """The log path, with its folder created; :class:`LogFormatError` if it cannot be written."""
+    p = Path(path)
+    if p.exists() and p.is_dir():
+        raise LogFormatError(str(p), "is a folder; give a file name ending in .mcap")
+    try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise LogFormatError(str(p), f"cannot create its folder ({err.strerror})") from err
+    if not os.access(p.parent, os.W_OK) or (p.exists() and not os.access(p, os.W_OK)):
+        raise LogFormatError(str(p), "not writable; choose another --out")
+    return p
+
+
+def _meta_strings(meta: dict[str, Any]) -> dict[str, str]:
+    return {k: v if isinstance(v, str) else json.dumps(v, default=str) for k, v in meta.items()}
+
+
+class McapSink:
+    """Writes a run to ``path`` as MCAP. Open it before the run: a bad path fails early."""
+
+    def __init__(self, path: str | Path, compression: str = "zstd") -> None:
+        self.path = check_log_path(path)
+        try:
+            self._f = open(self.path, "wb")  # noqa: SIM115 - closed in finish()
+        except OSError as err:
+            raise LogFormatError(
+                str(self.path), f"cannot open for writing ({err.strerror})"
+            ) from err
+        comp = {
+            "zstd": CompressionType.ZSTD,
+            "lz4": CompressionType.LZ4,
+            "none": CompressionType.NONE,
+        }[compression]
+        self._w = Writer(self._f, compression=comp, chunk_size=4 * 1024 * 1024)
+        self._state_ch: int | None = None
+        self._tf_ch: int | None = None
+        self._finished = False
+        self.messages = 0
+
+    def start(self, meta: dict[str, Any], mjcf_xml: str) -> None:
+        from fistool import __version__
+
+        w = self._w
+        w.start(profile=PROFILE, library=f"fistool {__version__}")
+        tf_schema = w.register_schema(
+            "foxglove.FrameTransform", "jsonschema", json.dumps(FRAME_TRANSFORM_SCHEMA).encode()
+        )
+        self._tf_ch = w.register_channel(TF_TOPIC, "json", tf_schema)
+        w.add_metadata(META_NAME, _meta_strings(meta))
+        w.add_attachment(0, 0, MJCF_ATTACHMENT, "application/xml", mjcf_xml.encode())
+        w.flush()
+
+    def tick(self, t_s: float, record: dict[str, Any]) -> None:
+        w = self._w
+        ns = int(round(t_s * 1e9))
+        if self._state_ch is None:
+            schema = w.register_schema(
+                STATE_SCHEMA_NAME,
+                "jsonschema",
+                json.dumps(json_schema_of(record, STATE_SCHEMA_NAME)).encode(),
+            )
+            self._state_ch = w.register_channel(STATE_TOPIC, "json", schema)
+        w.add_message(
+            self._state_ch, ns, orjson.dumps(record, option=orjson.OPT_SERIALIZE_NUMPY), ns
+        )
+        b = record["base"]
+        p, q = b["pos"], b["quat"]
+        tf = {
+            "timestamp": {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000},
+            "parent_frame_id": "world",
+            "child_frame_id": "base",
+            "translation": p,
+            "rotation": {"x": q["x"], "y": q["y"], "z": q["z"], "w": q["w"]},
+        }
+        assert self._tf_ch is not None
+        w.add_message(self._tf_ch, ns, orjson.dumps(tf), ns)
+        self.messages += 2
+
+    def flush(self) -> None:
+        self._w.flush()
+
+    def finish(self, summary: dict[str, Any]) -> None:
+        if self._finished:
+            return
+        self._finished = True
+        self._w.add_metadata(SUMMARY_NAME, _meta_strings({"summary": summary}))
+        self._w.finish()
+        self._f.close()
+
+    def abort(self) -> None:
+        """Close the file as it stands (an unfinished log the reader still reads)."""
+        if not self._finished:
+            self._finished = True
+            try:
+                self._w.flush()
+            finally:
+                self._f.close()

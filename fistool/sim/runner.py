@@ -1,0 +1,485 @@
+"""The scenario runner: builds robot, world and controller, steps them, hands every control
+tick to a sink, and judges the run (fall, distance, speed, steps).
+
+The runner knows nothing of log formats: it calls a :class:`TickSink` (``fistool.log``
+provides the MCAP one), so ``sim`` never imports ``log``. A fall is a result, not an error;
+Ctrl-C ends the run early and still finishes the sink.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from fistool.control.controller import Controller
+from fistool.control.state import Command, RobotState
+from fistool.robot.model import RobotModel, load_robot, restrict_leg_motion
+from fistool.sim.disturbance import LeashModel, PushSchedule
+from fistool.sim.mjcf import compile_spec, pin_to_qpos, robot_spec, sim_index
+from fistool.sim.scenario import CommandSegment, Scenario
+from fistool.sim.world import add_world, belt_speeds, surface_at
+
+FloatArray = NDArray[np.float64]
+AIRBORNE_DEBOUNCE_S = 0.04  # a touchdown counts after at least this long off the ground
+
+
+class TickSink(Protocol):
+    """Receives the run: metadata first, one record per control tick, then the summary."""
+
+    def start(self, meta: dict[str, Any], mjcf_xml: str) -> None: ...
+
+    def tick(self, t_s: float, record: dict[str, Any]) -> None: ...
+
+    def flush(self) -> None: ...
+
+    def finish(self, summary: dict[str, Any]) -> None: ...
+
+
+@dataclass
+class RunSummary:
+    """What a run did.
+
+    Attributes:
+        duration_s: simulated time actually run, s.
+        fell, fall_time_s, fall_reason: whether, when and why the robot fell.
+        distance_m: distance walked over the surface under the base, along the heading, m.
+        mean_speed_mps: ``distance_m / duration_s``.
+        steps: touchdowns per leg.
+        interrupted: the run was stopped (Ctrl-C) before its end.
+        wall_s, realtime_factor: wall-clock time and simulated s per wall s.
+        notes: things the user should know (model repairs, no display for the viewer, ...).
+    """
+
+    scenario: str
+    robot: str
+    controller: str
+    duration_s: float = 0.0
+    fell: bool = False
+    fall_time_s: float | None = None
+    fall_reason: str = ""
+    distance_m: float = 0.0
+    mean_speed_mps: float = 0.0
+    steps: dict[str, int] = field(default_factory=dict)
+    interrupted: bool = False
+    wall_s: float = 0.0
+    realtime_factor: float = 0.0
+    notes: list[str] = field(default_factory=list)
+
+    def as_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+def command_at(segments: tuple[CommandSegment, ...], t: float, ramp_s: float) -> Command:
+    """The velocity command at ``t``: piecewise constant, each change ramped over ``ramp_s``."""
+    prev = (0.0, 0.0, 0.0)
+    cur = prev
+    for seg in segments:
+        if t < seg.t_s:
+            break
+        target = (seg.vx_mps, seg.vy_mps, seg.yaw_rate_rps)
+        if ramp_s > 0 and t < seg.t_s + ramp_s:
+            a = (t - seg.t_s) / ramp_s
+            cur = tuple(p + a * (q - p) for p, q in zip(cur, target, strict=True))  # type: ignore[assignment]
+            return Command(*cur)
+        cur = target
+    return Command(*cur)
+
+
+def prepare_robot(sc: Scenario) -> RobotModel:
+    """The scenario's robot, with its injury applied (simulator and FIS alike)."""
+    robot = load_robot(sc.robot)
+    if sc.injury is not None:
+        robot = restrict_leg_motion(robot, sc.injury.leg, sc.injury.half_range_rad)
+    return robot
+
+
+class ScenarioRun:
+    """A scenario made ready to run: MuJoCo model and data, controller, disturbances."""
+
+    def __init__(self, sc: Scenario, robot: RobotModel | None = None) -> None:
+        self.sc = sc
+        self.robot = robot or prepare_robot(sc)
+        r = self.robot
+        self.nsub = int(round(sc.rates.physics_hz / sc.rates.control_hz))
+        self.rs = robot_spec(r, sc.sim, 1.0 / sc.rates.physics_hz)
+        # Standing feet in the world (Pinocchio), to lay boards under legs.
+        import pinocchio as pin
+
+        data = r.model.createData()
+        pin.framesForwardKinematics(r.model, data, r.q_standing)
+        feet = np.array([data.oMf[r.model.getFrameId(l.foot_frame)].translation for l in r.legs])
+        self.surfaces = add_world(self.rs.spec, sc.world, r, feet[:, :2], sc.sim)
+        self.m = compile_spec(self.rs)
+        self.d = mujoco.MjData(self.m)
+        self.idx = sim_index(self.rs, self.m)
+        self.mjcf_xml = self.rs.spec.to_xml()
+        m = self.m
+        self.belt_geoms = [m.geom(f"belt_{b.name}").id for b in sc.world.belts]
+        self.world_geom = np.zeros(m.ngeom, dtype=bool)
+        for g in range(m.ngeom):
+            self.world_geom[g] = m.geom_bodyid[g] == 0
+        self.foot_of_geom = np.full(m.ngeom, -1)
+        for k, g in enumerate(self.idx.foot_geom_ids):
+            self.foot_of_geom[g] = k
+        self.surface_of_geom = {
+            m.geom(f"board_{b.name}").id: s
+            for b, s in zip(sc.world.boards, self.surfaces, strict=False)
+        }
+        for b, gid in zip(sc.world.belts, self.belt_geoms, strict=True):
+            self.surface_of_geom[gid] = next(
+                s for s in self.surfaces if s.kind == "belt" and s.name == b.name
+            )
+        self._place_robot()
+        self.controller = Controller(r, sc.controller, rate_hz=sc.rates.control_hz)
+        self.pushes = PushSchedule(sc.pushes)
+        hips = np.array([l.hip_base for l in r.legs])
+        attach = np.array([hips[:, 0].max(), 0.0, 0.0])
+        self.leash = LeashModel(sc.leash, attach, self.d.qpos[:3].copy()) if sc.leash else None
+        self.rng = np.random.default_rng(sc.seed)
+        self.base_height0 = float(self.d.qpos[2])
+        self.notes = list(self.rs.notes)
+
+    def _place_robot(self) -> None:
+        """Standing pose, lowered or raised so the lowest foot sphere touches its surface."""
+        m, d, idx, r = self.m, self.d, self.idx, self.robot
+        d.qpos[:] = pin_to_qpos(r.q_standing, r, idx, m.nq)
+        mujoco.mj_kinematics(m, d)
+        gaps = []
+        for g in idx.foot_geom_ids:
+            x, y, z = d.geom_xpos[g]
+            top = self.surfaces[surface_at(self.surfaces, x, y)].height_m
+            gaps.append(z - m.geom_size[g][0] - top)
+        d.qpos[2] -= min(gaps) - 1e-4
+        mujoco.mj_forward(m, d)
+
+    # One tick's state, as the robot's sensors would give it (plus optional noise).
+    def state(self, contact: list[bool]) -> RobotState:
+        d, idx = self.d, self.idx
+        R = d.xmat[idx.base_body_id].reshape(3, 3)
+        s = RobotState(
+            d.time,
+            d.qpos[0:3].copy(),
+            d.qpos[3:7].copy(),
+            d.qvel[0:3].copy(),
+            R @ d.qvel[3:6],
+            d.qpos[idx.qpos_adr],
+            d.qvel[idx.dof_adr],
+            np.array(contact),
+        )
+        n = self.sc.sensor_noise
+        if n.base_vel_mps or n.base_omega_rps or n.joint_pos_rad or n.joint_vel_rps:
+            rng = self.rng
+            s.base_lin_vel = s.base_lin_vel + rng.normal(0, n.base_vel_mps, 3)
+            s.base_ang_vel = s.base_ang_vel + rng.normal(0, n.base_omega_rps, 3)
+            s.q = s.q + rng.normal(0, n.joint_pos_rad, s.q.shape)
+            s.qd = s.qd + rng.normal(0, n.joint_vel_rps, s.qd.shape)
+        return s
+
+    def contacts(self) -> tuple[list[bool], list[list[float]], list[str], str]:
+        """Per foot: in contact, ground force on it (world, N), surface name; and the name of a
+        non-foot robot geom touching the world ('' if none)."""
+        m, d = self.m, self.d
+        n_legs = len(self.robot.legs)
+        contact = [False] * n_legs
+        force = [[0.0, 0.0, 0.0] for _ in range(n_legs)]
+        surface = [""] * n_legs
+        bad = ""
+        ncon = d.ncon
+        if ncon == 0:
+            return contact, force, surface, bad
+        f6 = np.zeros(6)
+        g1s = d.contact.geom1[:ncon].tolist()
+        g2s = d.contact.geom2[:ncon].tolist()
+        world = self.world_geom
+        foot_of = self.foot_of_geom
+        for i in range(ncon):
+            g1, g2 = g1s[i], g2s[i]
+            if world[g1] == world[g2]:
+                continue
+            wg, rg, sign = (g1, g2, 1.0) if world[g1] else (g2, g1, -1.0)
+            k = foot_of[rg]
+            if k < 0:
+                bad = bad or mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, rg) or f"geom {rg}"
+                continue
+            mujoco.mj_contactForce(m, d, i, f6)
+            frame = d.contact.frame[i].reshape(3, 3)
+            F = sign * (f6[:3] @ frame)  # contact frame -> world; the force on the robot geom
+            fk = force[k]
+            fk[0] += F[0]
+            fk[1] += F[1]
+            fk[2] += F[2]
+            contact[k] = True
+            s = self.surface_of_geom.get(wg)
+            surface[k] = s.name if s is not None else "ground"
+        return contact, force, surface, bad
+
+    def run(
+        self,
+        sink: TickSink | None = None,
+        progress: Callable[[float], None] | None = None,
+        viewer: bool = False,
+        video: str | None = None,
+        meta: dict[str, Any] | None = None,
+    ) -> RunSummary:
+        sc, m, d, idx = self.sc, self.m, self.d, self.idx
+        r = self.robot
+        summary = RunSummary(sc.name, r.name, sc.controller.kind, notes=self.notes)
+        legs = r.leg_names
+        n_legs = len(legs)
+        if sink is not None:
+            sink.start(meta or {}, self.mjcf_xml)
+        view = self._open_viewer(summary) if viewer else None
+        frames, renderer = self._open_renderer(video, summary)
+        dt = 1.0 / sc.rates.control_hz
+        n_ticks = int(round(sc.duration_s * sc.rates.control_hz))
+        last_contact_t = [0.0] * n_legs
+        airborne = [False] * n_legs
+        steps = [0] * n_legs
+        distance = 0.0
+        next_flush = 1.0
+        next_progress = 0.0
+        next_frame = 0.0
+        base_body = idx.base_body_id
+        hip_base = np.array([l.hip_base for l in r.legs])
+        act = idx.actuator_ids
+        belts = sc.world.belts
+        wall0 = time.perf_counter()
+        t = 0.0
+        try:
+            for _ in range(n_ticks):
+                t = d.time
+                contact, force, surface, bad = self.contacts()
+                for k in range(n_legs):
+                    if contact[k]:
+                        if airborne[k] and t - last_contact_t[k] >= AIRBORNE_DEBOUNCE_S:
+                            steps[k] += 1
+                        airborne[k] = False
+                        last_contact_t[k] = t
+                    else:
+                        airborne[k] = True
+                # Fall?
+                bx, by, bz = d.qpos[0:3].tolist()
+                under = self.surfaces[surface_at(self.surfaces, bx, by)]
+                low = bz - under.height_m < sc.fall.min_height_frac * (self.base_height0)
+                if (bad and sc.fall.non_foot_contact) or low:
+                    summary.fell = True
+                    summary.fall_time_s = t
+                    summary.fall_reason = f"{bad} touched the ground" if bad else "base too low"
+                    break
+                # World at this tick.
+                speeds = belt_speeds(belts, t)
+                for gid, v in zip(self.belt_geoms, speeds, strict=True):
+                    m.geom_surfacevel[gid, 0] = -v
+                cmd = self._command(t)
+                s = self.state(contact)
+                tau, terms = self.controller.step(s, cmd)
+                d.ctrl[act] = tau
+                R = d.xmat[base_body].reshape(3, 3)
+                yaw = math.atan2(R[1, 0], R[0, 0])
+                f_push, push_i = self.pushes.force(t, yaw)
+                f_ext = f_push.copy()
+                torque = np.zeros(3)
+                tension = 0.0
+                handle = None
+                if self.leash is not None:
+                    att = d.qpos[0:3] + R @ self.leash.attach_base
+                    att_vel = d.qvel[0:3] + np.cross(R @ d.qvel[3:6], att - d.qpos[0:3])
+                    f_l, tension, handle = self.leash.force(t, att, att_vel)
+                    f_ext += f_l
+                    torque = np.cross(att - d.xipos[base_body], f_l)
+                d.xfrc_applied[base_body, :3] = f_ext
+                d.xfrc_applied[base_body, 3:] = torque
+                # Speed over the surface under the base, along the heading.
+                v_surf = (
+                    -speeds[belts.index(next(b for b in belts if b.name == under.name))]
+                    if under.kind == "belt"
+                    else 0.0
+                )
+                c, sn = math.cos(yaw), math.sin(yaw)
+                v_over = (d.qvel[0] - v_surf) * c + d.qvel[1] * sn
+                distance += float(v_over) * dt
+                if sink is not None:
+                    sink.tick(
+                        t,
+                        self._record(
+                            t,
+                            s,
+                            tau,
+                            contact,
+                            force,
+                            surface,
+                            hip_base,
+                            R,
+                            cmd,
+                            speeds,
+                            f_ext,
+                            torque,
+                            push_i,
+                            tension,
+                            handle,
+                            v_surf,
+                            float(v_over),
+                            terms,
+                        ),
+                    )
+                    if t >= next_flush:
+                        sink.flush()
+                        next_flush += 1.0
+                mujoco.mj_step(m, d, self.nsub)
+                if progress is not None and t >= next_progress:
+                    progress(t)
+                    next_progress += 0.1
+                if view is not None:
+                    if not view.is_running():
+                        break
+                    view.sync()
+                if renderer is not None and t >= next_frame:
+                    renderer.update_scene(d, camera=-1)
+                    frames.append(renderer.render().copy())
+                    next_frame += 1 / 30
+            t = d.time
+        except KeyboardInterrupt:
+            summary.interrupted = True
+            t = d.time
+        summary.duration_s = float(t)
+        summary.distance_m = distance
+        summary.mean_speed_mps = distance / t if t > 0 else 0.0
+        summary.steps = dict(zip(legs, steps, strict=True))
+        summary.wall_s = time.perf_counter() - wall0
+        summary.realtime_factor = summary.duration_s / summary.wall_s if summary.wall_s else 0.0
+        if video and frames:
+            self._save_video(frames, video, summary)
+        if view is not None:
+            view.close()
+        if sink is not None:
+            sink.finish(summary.as_dict())
+        return summary
+
+    def _command(self, t: float) -> Command:
+        return command_at(self.sc.command, t, self.sc.command_ramp_s)
+
+    def _record(
+        self,
+        t,
+        s,
+        tau,
+        contact,
+        force,
+        surface,
+        hip_base,
+        R,
+        cmd,
+        speeds,
+        f_ext,
+        torque,
+        push_i,
+        tension,
+        handle,
+        v_surf,
+        v_over,
+        terms,
+    ) -> dict[str, Any]:  # noqa: ANN001, PLR0913
+        d = self.d
+        kin = self.controller.kin
+        px, py, pz = s.base_pos.tolist()
+        qw, qx, qy, qz = s.base_quat.tolist()
+        vx, vy, vz = d.qvel[0:3].tolist()
+        wx, wy, wz = s.base_ang_vel.tolist()
+        yaw = math.atan2(R[1, 0], R[0, 0])
+        c, sn = math.cos(yaw), math.sin(yaw)
+        feet = {}
+        fp = kin.foot_pos.tolist()
+        hp = kin.hip_pos.tolist()
+        for k, name in enumerate(self.robot.leg_names):
+            dx, dy, dz = fp[k][0] - hp[k][0], fp[k][1] - hp[k][1], fp[k][2] - hp[k][2]
+            fx, fy, fz = force[k]
+            feet[name] = {
+                "contact": int(contact[k]),
+                "force": {"x": fx, "y": fy, "z": fz},
+                "x": fp[k][0],
+                "y": fp[k][1],
+                "z": fp[k][2],
+                "x_hip": c * dx + sn * dy,  # heading frame
+                "y_hip": -sn * dx + c * dy,
+                "z_hip": dz,
+                "surface": surface[k],
+            }
+        roll = float(np.arctan2(R[2, 1], R[2, 2]))
+        pitch = float(np.arcsin(max(-1.0, min(1.0, -R[2, 0]))))
+        rec = {
+            "t": t,
+            "base": {
+                "pos": {"x": px, "y": py, "z": pz},
+                "quat": {"w": qw, "x": qx, "y": qy, "z": qz},
+                "rpy": {"roll": roll, "pitch": pitch, "yaw": yaw},
+                "vel": {"x": vx, "y": vy, "z": vz},
+                "omega": {"x": wx, "y": wy, "z": wz},
+                "v_over_surface": v_over,
+                "surface_vel_x": v_surf,
+            },
+            "joint": {"q": s.q.tolist(), "qd": s.qd.tolist(), "tau": tau.tolist()},
+            "foot": feet,
+            "cmd": {"vx": cmd.vx_mps, "vy": cmd.vy_mps, "yaw_rate": cmd.yaw_rate_rps},
+            "belts": {b.name: v for b, v in zip(self.sc.world.belts, speeds, strict=True)},
+            "ext": {
+                "force": dict(zip("xyz", f_ext.tolist(), strict=True)),
+                "torque": dict(zip("xyz", torque.tolist(), strict=True)),
+                "push": push_i,
+                "leash_tension": tension,
+            },
+            "ctrl": terms,
+        }
+        if handle is not None:
+            rec["ext"]["handle"] = dict(zip("xyz", handle.tolist(), strict=True))
+        return rec
+
+    def _open_viewer(self, summary: RunSummary) -> Any:
+        if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+            summary.notes.append("--viewer: no display here (DISPLAY unset); ran without it")
+            return None
+        try:
+            import mujoco.viewer
+
+            return mujoco.viewer.launch_passive(self.m, self.d)
+        except Exception as err:  # any GL/GUI failure: run on without the viewer
+            summary.notes.append(
+                f"--viewer: could not open MuJoCo's viewer ({err}); ran without it"
+            )
+            return None
+
+    def _open_renderer(self, video: str | None, summary: RunSummary) -> tuple[list[Any], Any]:
+        if not video:
+            return [], None
+        try:
+            return [], mujoco.Renderer(self.m, 360, 480)
+        except Exception as err:  # no OpenGL (EGL/OSMesa/GLFW) on this machine
+            summary.notes.append(
+                f"--video: offscreen rendering is not available here ({str(err).splitlines()[0]}); "
+                "set MUJOCO_GL=egl or osmesa where installed. The run went on without video."
+            )
+            return [], None
+
+    def _save_video(self, frames: list[Any], path: str, summary: RunSummary) -> None:
+        from PIL import Image
+
+        imgs = [Image.fromarray(f) for f in frames]
+        imgs[0].save(path, save_all=True, append_images=imgs[1:], duration=33, loop=0)
+        summary.notes.append(f"video: {len(imgs)} frames written to {path}")
+
+
+def run_scenario(
+    sc: Scenario,
+    sink: TickSink | None = None,
+    progress: Callable[[float], None] | None = None,
+    **kw: Any,
+) -> RunSummary:
+    """Build and run ``sc``; see :class:`ScenarioRun`."""
+    return ScenarioRun(sc).run(sink, progress, **kw)

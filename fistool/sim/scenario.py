@@ -1,0 +1,368 @@
+"""Scenario files: what to simulate, as a validated, frozen dataclass tree.
+
+A scenario is a TOML file (see ``experiments/*.toml`` and the README's schema section). Every
+key maps to a field below; unknown keys and wrong types fail before anything runs, naming the
+file, the key and the expected type. Defaults live here and nowhere else.
+
+Conventions: times in s from the start of the run; commands are body velocities over the world
+in the heading frame; a belt's ``speed_mps`` is positive when its surface moves backward (-x),
+as a treadmill's does under a robot walking forward.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+from fistool.control.controller import CONTROLLERS, ControllerParams
+from fistool.errors import ScenarioError
+from fistool.sim.config import from_dict, set_dotted
+from fistool.sim.mjcf import SimParams
+
+LEG_NAMES = ("LF", "RF", "LH", "RH")
+
+
+@dataclass(frozen=True)
+class CommandSegment:
+    """From ``t_s`` on, command this body velocity (until the next segment)."""
+
+    t_s: float
+    vx_mps: float = 0.0
+    vy_mps: float = 0.0
+    yaw_rate_rps: float = 0.0
+
+
+@dataclass(frozen=True)
+class SpeedPoint:
+    """From ``t_s`` on, run the belt at ``speed_mps`` (positive: surface moves toward -x)."""
+
+    t_s: float
+    speed_mps: float
+
+
+@dataclass(frozen=True)
+class Belt:
+    """A treadmill belt: a static box whose top surface moves (MuJoCo ``surfacevel``).
+
+    Attributes:
+        x_range_m, y_range_m: extent of the top surface, world, m.
+        height_m: height of the top surface (a little above the floor so feet touch only it).
+        speed: speed schedule; changes are ramped over ``ramp_s``.
+        ramp_s: time to go from one speed to the next (0: a step), s.
+    """
+
+    name: str = "belt"
+    x_range_m: tuple[float, float] = (-30.0, 30.0)
+    y_range_m: tuple[float, float] = (-1.0, 1.0)
+    height_m: float = 0.002
+    speed: tuple[SpeedPoint, ...] = ()
+    ramp_s: float = 0.5
+
+    def __post_init__(self) -> None:
+        _check_range("world.belts.x_range_m", self.x_range_m)
+        _check_range("world.belts.y_range_m", self.y_range_m)
+        if self.ramp_s < 0:
+            raise ScenarioError("", "world.belts.ramp_s", f"expected >= 0, got {self.ramp_s}")
+
+
+@dataclass(frozen=True)
+class Board:
+    """A static board (above a belt: the split walkway of Fig. 1/6).
+
+    Give ``under_legs`` to lay it under those feet at the standing pose (padded by ``pad_m``),
+    or explicit ranges.
+    """
+
+    name: str = "board"
+    under_legs: tuple[str, ...] = ()
+    x_range_m: tuple[float, float] | None = None
+    y_range_m: tuple[float, float] | None = None
+    pad_m: tuple[float, float] = (0.25, 0.08)
+    height_m: float = 0.03
+
+    def __post_init__(self) -> None:
+        for leg in self.under_legs:
+            if leg not in LEG_NAMES:
+                raise ScenarioError(
+                    "",
+                    "world.boards.under_legs",
+                    f"unknown leg {leg!r}; legs: {', '.join(LEG_NAMES)}",
+                )
+        if not self.under_legs and (self.x_range_m is None or self.y_range_m is None):
+            raise ScenarioError(
+                "", "world.boards", "give under_legs, or both x_range_m and y_range_m"
+            )
+
+
+@dataclass(frozen=True)
+class World:
+    """The ground, belts and boards. ``mu`` defaults to the robot's friction coefficient."""
+
+    ground: bool = True
+    mu: float | None = None
+    belts: tuple[Belt, ...] = ()
+    boards: tuple[Board, ...] = ()
+
+
+@dataclass(frozen=True)
+class Push:
+    """An impulse on the base: ``impulse_Ns`` spread evenly over ``duration_s``.
+
+    ``frame = "body"`` takes the direction in the heading frame at the push's start (x forward,
+    y left); ``"world"`` in the world frame.
+    """
+
+    t_s: float
+    impulse_Ns: tuple[float, float, float]
+    duration_s: float = 0.1
+    frame: str = "body"
+
+    def __post_init__(self) -> None:
+        if self.duration_s <= 0:
+            raise ScenarioError("", "pushes.duration_s", f"expected > 0, got {self.duration_s}")
+        if self.frame not in ("body", "world"):
+            raise ScenarioError(
+                "", "pushes.frame", f"expected 'body' or 'world', got {self.frame!r}"
+            )
+
+
+@dataclass(frozen=True)
+class Leash:
+    """A leash: a spring (tension only) from a point on the base to a handle on a path.
+
+    The handle starts at ``path_m[0]`` (default: ``rest_length_m`` ahead of the attachment
+    point) and walks along the waypoints at ``speed_mps`` from ``start_s``.
+    """
+
+    rest_length_m: float = 1.0
+    stiffness_Npm: float = 150.0
+    damping_Nspm: float = 15.0
+    attach_base_m: tuple[float, float, float] | None = None
+    path_m: tuple[tuple[float, float, float], ...] = ()
+    speed_mps: float = 0.4
+    start_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.rest_length_m <= 0 or self.stiffness_Npm < 0 or self.damping_Nspm < 0:
+            raise ScenarioError(
+                "", "leash", "rest_length_m must be > 0, stiffness_Npm and damping_Nspm >= 0"
+            )
+
+
+@dataclass(frozen=True)
+class Injury:
+    """One leg's range of motion restricted to ``standing +- half_range_rad`` (sim and FIS)."""
+
+    leg: str
+    half_range_rad: float = 0.15
+
+    def __post_init__(self) -> None:
+        if self.leg not in LEG_NAMES:
+            raise ScenarioError(
+                "", "injury.leg", f"unknown leg {self.leg!r}; legs: {', '.join(LEG_NAMES)}"
+            )
+        if self.half_range_rad <= 0:
+            raise ScenarioError(
+                "", "injury.half_range_rad", f"expected > 0, got {self.half_range_rad}"
+            )
+
+
+@dataclass(frozen=True)
+class SensorNoise:
+    """Standard deviations of white noise added to the controller's state (SI units)."""
+
+    base_vel_mps: float = 0.0
+    base_omega_rps: float = 0.0
+    joint_pos_rad: float = 0.0
+    joint_vel_rps: float = 0.0
+
+
+@dataclass(frozen=True)
+class Rates:
+    """Control and physics rates, Hz; physics must be an integer multiple of control."""
+
+    control_hz: float = 500.0
+    physics_hz: float = 1000.0
+
+    def __post_init__(self) -> None:
+        if self.control_hz <= 0 or self.physics_hz <= 0:
+            raise ScenarioError("", "rates", "control_hz and physics_hz must be > 0")
+        ratio = self.physics_hz / self.control_hz
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ScenarioError(
+                "",
+                "rates",
+                f"physics_hz ({self.physics_hz}) must be an integer multiple of control_hz ({self.control_hz})",
+            )
+
+
+@dataclass(frozen=True)
+class FallCriteria:
+    """A fall: base lower than ``min_height_frac`` of its standing height above the surface,
+    or (``non_foot_contact``) any part but a foot touching the world."""
+
+    min_height_frac: float = 0.5
+    non_foot_contact: bool = True
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One experiment.
+
+    Attributes:
+        name: short name (the file stem by default).
+        description: one line for ``--list``.
+        robot: bundled robot name or URDF path (relative to the scenario file).
+        duration_s: simulated time.
+        seed: seeds the sensor noise (the physics is deterministic).
+        command: velocity schedule; changes are ramped over ``command_ramp_s``.
+    """
+
+    name: str = ""
+    description: str = ""
+    robot: str = "go1"
+    duration_s: float = 10.0
+    seed: int = 0
+    rates: Rates = field(default_factory=Rates)
+    command: tuple[CommandSegment, ...] = ()
+    command_ramp_s: float = 0.5
+    world: World = field(default_factory=World)
+    pushes: tuple[Push, ...] = ()
+    leash: Leash | None = None
+    injury: Injury | None = None
+    sensor_noise: SensorNoise = field(default_factory=SensorNoise)
+    controller: ControllerParams = field(default_factory=ControllerParams)
+    sim: SimParams = field(default_factory=SimParams)
+    fall: FallCriteria = field(default_factory=FallCriteria)
+
+    def __post_init__(self) -> None:
+        if not self.duration_s > 0:
+            raise ScenarioError("", "duration_s", f"expected > 0, got {self.duration_s}")
+        times = [c.t_s for c in self.command]
+        if times != sorted(times):
+            raise ScenarioError("", "command", "segments must be in time order (t_s increasing)")
+
+
+def experiments_dirs() -> list[Path]:
+    """Where scenario names are looked up: ``./experiments``, then the source tree's."""
+    here = Path(__file__).resolve().parents[2] / "experiments"
+    out = [Path.cwd() / "experiments"]
+    if here.resolve() != out[0].resolve():
+        out.append(here)
+    return [d for d in out if d.is_dir()]
+
+
+def find_scenario(name_or_file: str) -> Path:
+    """The file of a scenario given by name (``trot``) or path."""
+    p = Path(name_or_file)
+    if p.suffix == ".toml" or p.exists():
+        if not p.exists():
+            raise ScenarioError(str(p), "", "no such file")
+        return p
+    for d in experiments_dirs():
+        c = d / f"{name_or_file}.toml"
+        if c.exists():
+            return c
+    names = ", ".join(n for n, _ in list_scenarios()) or "(none found)"
+    raise ScenarioError(
+        name_or_file, "", f"unknown scenario; shipped: {names}; or give a .toml path"
+    )
+
+
+def list_scenarios() -> list[tuple[str, str]]:
+    """``(name, description)`` of every scenario file found (suites excluded)."""
+    seen: dict[str, str] = {}
+    for d in experiments_dirs():
+        for f in sorted(d.glob("*.toml")):
+            if f.stem in seen:
+                continue
+            try:
+                data = tomllib.loads(f.read_text())
+            except (tomllib.TOMLDecodeError, OSError):
+                continue
+            if "suite" in data:
+                continue
+            seen[f.stem] = str(data.get("description", ""))
+    return sorted(seen.items())
+
+
+def parse_value(text: str) -> Any:
+    """A ``--set`` value as TOML (``5``, ``0.3``, ``true``, ``[1, 2]``), else a plain string."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def load_scenario(
+    name_or_file: str,
+    sets: tuple[str, ...] | list[str] = (),
+    *,
+    robot: str | None = None,
+    controller: str | None = None,
+    seed: int | None = None,
+) -> tuple[Scenario, str, dict[str, Any]]:
+    """Read, override and validate a scenario.
+
+    Args:
+        name_or_file: shipped name or path of a TOML file.
+        sets: ``key=value`` overrides; dotted keys reach nested tables
+            (``controller.swing_time_s=0.3``).
+        robot, controller, seed: shortcuts for the same overrides.
+
+    Returns:
+        The scenario, its file text, and the resolved table (after overrides).
+
+    Raises:
+        ScenarioError: missing file, TOML syntax, unknown key, wrong type, bad value.
+    """
+    path = find_scenario(name_or_file)
+    file = str(path)
+    try:
+        text = path.read_text()
+        data = tomllib.loads(text)
+    except OSError as err:
+        raise ScenarioError(file, "", f"cannot read: {err}") from err
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(file, "", f"TOML syntax error: {err}") from err
+    if "suite" in data:
+        raise ScenarioError(file, "suite", "this is a suite file; run it with `fistool report`")
+    data.setdefault("name", path.stem)
+    for item in sets:
+        key, eq, value = item.partition("=")
+        if not eq or not key.strip():
+            raise ScenarioError("--set", item, "expected KEY=VALUE, e.g. duration_s=5")
+        key = key.strip()
+        if key == "duration":  # the issue's spelling, kept as an alias
+            key = "duration_s"
+        set_dotted(data, key, parse_value(value.strip()))
+    if robot is not None:
+        data["robot"] = robot
+    if controller is not None:
+        if controller not in CONTROLLERS:
+            raise ScenarioError(
+                "--controller", controller, f"expected one of {', '.join(CONTROLLERS)}"
+            )
+        data.setdefault("controller", {})
+        if not isinstance(data["controller"], dict):
+            raise ScenarioError(file, "controller", "expected a table")
+        data["controller"]["kind"] = controller
+    if seed is not None:
+        data["seed"] = seed
+    try:
+        sc = from_dict(Scenario, data, file)
+    except ScenarioError as err:
+        if err.file:
+            raise
+        raise ScenarioError(file, err.key, err.expected) from err
+    robot_ref = Path(sc.robot)
+    if robot_ref.suffix.lower() in (".urdf", ".xml") and not robot_ref.is_absolute():
+        sc = replace(sc, robot=str((path.parent / robot_ref).resolve()))
+    return sc, text, data
+
+
+def _check_range(key: str, r: tuple[float, float]) -> None:
+    if not r[0] < r[1]:
+        raise ScenarioError("", key, f"expected [low, high] with low < high, got {list(r)}")
