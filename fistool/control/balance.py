@@ -4,22 +4,26 @@ over the stance feet by a QP with friction cones and joint torque limits.
 Convention as in :mod:`fistool.fis.ffs`: ``F`` is the force the ground exerts on the foot,
 world-aligned, and a stance leg's joint torques are ``tau = g(q) - J^T F``.
 
-Solver: ProxQP (proxsuite) dense, one warm-started problem per number of stance legs;
-``benchmarks/bench_qp.py`` measures it against quadprog.
+Solver: DAQP (dual active set, Arnström et al. 2022), chosen by ``benchmarks/bench_qp.py`` on
+this controller's own problems: 16 us per solve against ProxQP's 104 us, no constraint
+violations where ProxQP (updated in place) returned infeasible points on stance changes, and
+bit-identical results from run to run, which ProxQP's were not (so same scenario and seed
+would not give the same log).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import daqp
 import numpy as np
-import proxsuite
 from numpy.typing import NDArray
 
 from fistool.errors import ParameterError
 
 FloatArray = NDArray[np.float64]
 GRAVITY = 9.81
+_FREE = 1e3  # "unbounded" for rows scaled to O(1)
 
 
 @dataclass(frozen=True)
@@ -69,11 +73,10 @@ def skew(r: FloatArray) -> FloatArray:
 class ForceQP:
     """Contact-force distribution over all ``n_legs`` feet of a robot.
 
-    One fixed-size problem (3 forces per leg) is kept and warm-started tick to tick; a swing
-    leg's force is pinned to zero by its bounds, so the problem's shape never changes. The
-    unknowns are forces over the weight ``m g`` and torque rows are divided by each joint's
-    limit, so every quantity the solver sees is of order one (badly scaled, ProxQP needed ten
-    times the iterations).
+    One fixed-size problem (3 forces per leg); a swing leg's force is pinned to zero by its
+    bounds, so the problem's shape never changes. The unknowns are forces over the weight
+    ``m g`` and torque rows are divided by each joint's limit, so every quantity the solver
+    sees is of order one.
     ``solve`` returns ``(n_legs, 3)`` ground forces on the feet, world-aligned, N.
     """
 
@@ -111,7 +114,7 @@ class ForceQP:
             [[1, 0, -mu_eff], [-1, 0, -mu_eff], [0, 1, -mu_eff], [0, -1, -mu_eff], [0, 0, 1.0]]
         )
         self.C = np.zeros((n_in, n))
-        self.cone_lo = np.full(n_in, -1e20)
+        self.cone_lo = np.full(n_in, -_FREE)
         self.cone_hi = np.zeros(n_in)
         self.torque_rows: list[slice] = []
         row = 0
@@ -129,14 +132,10 @@ class ForceQP:
         for i in range(n_legs):
             self.A[0:3, 3 * i : 3 * i + 3] = np.diag(self.scale[:3] * self.mg)
         self.reg = gains.regularization * np.eye(n)
-        self.qp = proxsuite.proxqp.dense.QP(n, 0, n_in)
-        self.qp.settings.eps_abs = 1e-6
-        self.qp.settings.verbose = False
-        self.qp.settings.initial_guess = (
-            proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-        )
-        self._ready = False
+        self._sense = np.zeros(n_in, dtype=np.int32)
         self.last_iterations = 0
+        self.solved = True
+        self.failures = 0  # ticks where the QP found no solution (reported in the log)
 
     def solve(
         self,
@@ -183,18 +182,15 @@ class ForceQP:
                 hi[rows] = (tau_hi[cols] - gravity[cols]) / sp
             else:
                 lo[self.fz_rows[i]] = 0.0  # fz = 0 and the cone then pins fx = fy = 0
-                lo[rows] = -1e20
-                hi[rows] = 1e20
-        qp = self.qp
-        if not self._ready:
-            qp.init(H, g, None, None, C, lo, hi)
-            self._ready = True
-        else:
-            qp.update(H=H, g=g, C=C, l=lo, u=hi)
-        qp.solve()
-        self.last_iterations = int(qp.results.info.iter)
-        x = np.asarray(qp.results.x)
-        if not np.all(np.isfinite(x)):
+                lo[rows] = -_FREE
+                hi[rows] = _FREE
+        self.last_problem = (H, g, C.copy(), lo, hi)  # for benchmarks/bench_qp.py
+        x, _, exitflag, info = daqp.solve(H, g, C, hi, lo, self._sense)
+        self.last_iterations = int(info["iterations"])
+        self.solved = exitflag > 0
+        if not self.solved:
+            self.failures += 1
+        if not self.solved or not np.all(np.isfinite(x)):
             # No solution within the torque limits: share the weight evenly.
             k = max(sum(stance), 1)
             x = np.array([[0.0, 0.0, 1.0 / k if st else 0.0] for st in stance]).ravel()

@@ -321,5 +321,7 @@ class Controller:
             "wrench_cmd": wrench.tolist(),
             "surface_vel": self.surface_vel.tolist(),
             "qp_iterations": self.qp.last_iterations,
+            "qp_solved": int(self.qp.solved),
+            "qp_failures": self.qp.failures,
             **{f"gait_{k}": v for k, v in self.scheduler.terms().items()},
         }

@@ -45,6 +45,9 @@ def convert(value: Any, tp: Any, key: str, file: str) -> Any:
         args = get_args(tp)
         if value is None and type(None) in args:
             return None
+        real = [a for a in args if a is not type(None)]
+        if len(real) == 1:  # Optional[X]: X's own error is the useful one
+            return convert(value, real[0], key, file)
         errors = []
         for a in args:
             if a is type(None):

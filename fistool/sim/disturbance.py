@@ -16,26 +16,33 @@ FloatArray = NDArray[np.float64]
 
 
 class PushSchedule:
-    """Pushes as constant forces ``impulse / duration`` over ``[t, t + duration)``.
+    """Pushes as constant forces over whole control ticks, so each delivers its impulse exactly.
 
-    A body-frame push takes its direction from the heading at its start and keeps it.
+    A push starting at ``t_s`` acts from the first tick at or after ``t_s`` for
+    ``round(duration_s / dt)`` ticks (at least one) with force ``impulse / (ticks dt)``. A
+    body-frame push takes its direction from the heading at its start and keeps it.
     """
 
-    def __init__(self, pushes: tuple[Push, ...]) -> None:
+    def __init__(self, pushes: tuple[Push, ...], dt: float) -> None:
         self.pushes = sorted(pushes, key=lambda p: p.t_s)
+        self.dt = dt
+        self.ticks = [
+            (int(np.ceil(p.t_s / dt - 1e-9)), max(1, int(round(p.duration_s / dt))))
+            for p in self.pushes
+        ]
         self._world: dict[int, FloatArray] = {}
 
-    def force(self, t: float, yaw: float) -> tuple[FloatArray, int]:
-        """``(3,)`` world force (N) at ``t`` and the index of the active push (-1: none)."""
-        for i, p in enumerate(self.pushes):
-            if p.t_s <= t < p.t_s + p.duration_s:
+    def force(self, tick: int, yaw: float) -> tuple[FloatArray, int]:
+        """``(3,)`` world force (N) during control tick ``tick`` and the active push (-1: none)."""
+        for i, (p, (k0, n)) in enumerate(zip(self.pushes, self.ticks, strict=True)):
+            if k0 <= tick < k0 + n:
                 f = self._world.get(i)
                 if f is None:
                     J = np.asarray(p.impulse_Ns, dtype=float)
                     if p.frame == "body":
                         c, s = np.cos(yaw), np.sin(yaw)
                         J = np.array([c * J[0] - s * J[1], s * J[0] + c * J[1], J[2]])
-                    f = J / p.duration_s
+                    f = J / (n * self.dt)
                     self._world[i] = f
                 return f, i
         return np.zeros(3), -1

@@ -25,7 +25,7 @@ from fistool.robot.model import RobotModel, load_robot, restrict_leg_motion
 from fistool.sim.disturbance import LeashModel, PushSchedule
 from fistool.sim.mjcf import compile_spec, pin_to_qpos, robot_spec, sim_index
 from fistool.sim.scenario import CommandSegment, Scenario
-from fistool.sim.world import add_world, belt_speeds, surface_at
+from fistool.sim.world import add_world, belt_speeds, enable_belts, surface_at
 
 FloatArray = NDArray[np.float64]
 AIRBORNE_DEBOUNCE_S = 0.04  # a touchdown counts after at least this long off the ground
@@ -123,6 +123,8 @@ class ScenarioRun:
         self.mjcf_xml = self.rs.spec.to_xml()
         m = self.m
         self.belt_geoms = [m.geom(f"belt_{b.name}").id for b in sc.world.belts]
+        if self.belt_geoms:
+            enable_belts(m)
         self.world_geom = np.zeros(m.ngeom, dtype=bool)
         for g in range(m.ngeom):
             self.world_geom[g] = m.geom_bodyid[g] == 0
@@ -139,7 +141,7 @@ class ScenarioRun:
             )
         self._place_robot()
         self.controller = Controller(r, sc.controller, rate_hz=sc.rates.control_hz)
-        self.pushes = PushSchedule(sc.pushes)
+        self.pushes = PushSchedule(sc.pushes, 1.0 / sc.rates.control_hz)
         hips = np.array([l.hip_base for l in r.legs])
         attach = np.array([hips[:, 0].max(), 0.0, 0.0])
         self.leash = LeashModel(sc.leash, attach, self.d.qpos[:3].copy()) if sc.leash else None
@@ -254,7 +256,7 @@ class ScenarioRun:
         wall0 = time.perf_counter()
         t = 0.0
         try:
-            for _ in range(n_ticks):
+            for tick in range(n_ticks):
                 t = d.time
                 contact, force, surface, bad = self.contacts()
                 for k in range(n_legs):
@@ -284,7 +286,7 @@ class ScenarioRun:
                 d.ctrl[act] = tau
                 R = d.xmat[base_body].reshape(3, 3)
                 yaw = math.atan2(R[1, 0], R[0, 0])
-                f_push, push_i = self.pushes.force(t, yaw)
+                f_push, push_i = self.pushes.force(tick, yaw)
                 f_ext = f_push.copy()
                 torque = np.zeros(3)
                 tension = 0.0

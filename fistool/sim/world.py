@@ -140,3 +140,9 @@ def scheduled(points: tuple[SpeedPoint, ...], t: float, ramp_s: float) -> float:
 def belt_speeds(belts: tuple[Belt, ...], t: float) -> list[float]:
     """Each belt's speed at ``t``, m/s (positive: surface moving toward -x)."""
     return [scheduled(b.speed, t, b.ramp_s) for b in belts]
+
+
+def enable_belts(m: mujoco.MjModel) -> None:
+    """Let belt speeds change at run time: MuJoCo skips surface velocities entirely when every
+    geom's ``surfacevel`` was zero at compile time, unless this flag is set."""
+    m.flg_surfacevel = True

@@ -1,0 +1,135 @@
+"""The balance QP against an independent solver, and its constraints held."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+
+from fistool.control.balance import BalanceGains, ForceQP
+from fistool.control.controller import Controller
+from fistool.control.state import RobotState
+from fistool.robot import load_robot
+
+
+@pytest.fixture(scope="module")
+def setup():
+    robot = load_robot("go1")
+    c = Controller(robot)
+    q = np.concatenate([leg.q_standing for leg in robot.legs])
+    s = RobotState(
+        0.0,
+        robot.q_standing[:3].copy(),
+        np.array([1.0, 0, 0, 0]),
+        np.zeros(3),
+        np.zeros(3),
+        q,
+        np.zeros(12),
+        np.ones(4, bool),
+    )
+    c.kin.update(s)
+    return robot, c
+
+
+def _scipy_reference(qp: ForceQP, wrench, r, J, gravity, lo_t, hi_t, stance):
+    """The same problem written from its definition and solved by SLSQP."""
+    mg = qp.mg
+    n = 3 * len(stance)
+    W = qp.scale
+    mu = qp.gains.friction_margin * 0.6  # go1's mu
+
+    def wrench_of(f):
+        F = f.reshape(-1, 3)
+        return np.concatenate([F.sum(0), np.cross(r, F).sum(0)])
+
+    def cost(f):
+        e = (wrench_of(f) - wrench) * W
+        return e @ e + qp.gains.regularization * (f / mg) @ (f / mg)
+
+    cons = []
+    for i, st in enumerate(stance):
+        cols = qp.leg_cols[i]
+        if not st:
+            cons.append({"type": "eq", "fun": lambda f, i=i: f[3 * i : 3 * i + 3]})
+            continue
+        cons += [
+            {"type": "ineq", "fun": lambda f, i=i: mu * f[3 * i + 2] - abs(f[3 * i])},
+            {"type": "ineq", "fun": lambda f, i=i: mu * f[3 * i + 2] - abs(f[3 * i + 1])},
+            {"type": "ineq", "fun": lambda f, i=i: f[3 * i + 2] - qp.gains.fz_min_frac * mg},
+            {
+                "type": "ineq",
+                "fun": lambda f, i=i, c=cols: (
+                    (gravity[c] - J[i].T @ f[3 * i : 3 * i + 3]) - lo_t[c]
+                ),
+            },
+            {
+                "type": "ineq",
+                "fun": lambda f, i=i, c=cols: (
+                    hi_t[c] - (gravity[c] - J[i].T @ f[3 * i : 3 * i + 3])
+                ),
+            },
+        ]
+    x0 = np.tile([0, 0, mg / max(sum(stance), 1)], len(stance)).astype(float)
+    res = minimize(
+        cost, x0, constraints=cons, method="SLSQP", options={"ftol": 1e-14, "maxiter": 500}
+    )
+    return res.x.reshape(-1, 3), cost(res.x), cost
+    del n
+
+
+@pytest.mark.parametrize(
+    "stance, wrench",
+    [
+        ((True, True, True, True), [5.0, -3.0, 130.0, 0.5, -1.0, 0.3]),
+        ((True, False, False, True), [2.0, 1.0, 125.0, 0.2, 0.4, 0.1]),
+        ((True, True, True, False), [0.0, 0.0, 140.0, 3.0, -2.0, 0.0]),
+    ],
+)
+def test_force_qp_matches_an_independent_solver(setup, stance, wrench):
+    robot, c = setup
+    kin = c.kin
+    wrench = np.array(wrench)
+    r = kin.foot_pos - kin.com
+    f = c.qp.solve(wrench, r, kin.J, kin.gravity, c.tau_lo, c.tau_hi, list(stance))
+    ref, ref_cost, cost = _scipy_reference(
+        c.qp, wrench, r, kin.J, kin.gravity, c.tau_lo, c.tau_hi, stance
+    )
+    # Same optimum value; forces may differ along internal (squeezing) forces, which cost
+    # almost nothing, so compare the wrench they produce.
+    assert cost(f.ravel()) <= ref_cost + 1e-6
+    assert c.qp.solved
+
+    def w(F):
+        return np.concatenate([F.sum(0), np.cross(r, F).sum(0)])
+
+    np.testing.assert_allclose(w(f), w(ref), atol=0.05)
+    for i, st in enumerate(stance):
+        if not st:
+            np.testing.assert_allclose(f[i], 0, atol=1e-4)  # N, solver tolerance
+
+
+def test_feasible_wrench_is_met_exactly_with_four_feet(setup):
+    robot, c = setup
+    kin = c.kin
+    mg = robot.mass_kg * 9.81
+    wrench = np.array([3.0, 2.0, mg, 0.4, -0.3, 0.2])
+    r = kin.foot_pos - kin.com
+    f = c.qp.solve(wrench, r, kin.J, kin.gravity, c.tau_lo, c.tau_hi, [True] * 4)
+    got = np.concatenate([f.sum(0), np.cross(r, f).sum(0)])
+    np.testing.assert_allclose(got, wrench, atol=0.05)
+    mu = 0.6 * c.qp.gains.friction_margin
+    assert np.all(np.abs(f[:, :2]) <= mu * f[:, 2:3] + 1e-6)
+
+
+def test_torque_limits_bind(setup):
+    """With tiny knee limits the QP trades wrench error for feasibility, never the limits."""
+    robot, c = setup
+    kin = c.kin
+    lo, hi = c.tau_lo.copy() * 0.2, c.tau_hi.copy() * 0.2
+    qp = ForceQP(robot.mass_kg, robot.mu, BalanceGains(), 0.2, kin.leg_cols, 0.5 * (hi - lo))
+    wrench = np.array([0.0, 0.0, 2 * robot.mass_kg * 9.81, 0, 0, 0])
+    f = qp.solve(wrench, kin.foot_pos - kin.com, kin.J, kin.gravity, lo, hi, [True] * 4)
+    for i, cols in enumerate(kin.leg_cols):
+        tau = kin.gravity[cols] - kin.J[i].T @ f[i]
+        assert np.all(tau >= lo[cols] - 1e-3) and np.all(tau <= hi[cols] + 1e-3)
+    assert f[:, 2].sum() < wrench[2] - 1.0  # could not meet it

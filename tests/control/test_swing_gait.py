@@ -1,0 +1,131 @@
+"""Swing reference, clocked schedules and Raibert placement on closed-form cases."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fistool.control.controller import Controller, ControllerParams
+from fistool.control.gait import GaitContext, raibert_target
+from fistool.control.kinematics import Kinematics
+from fistool.control.state import STANCE, SWING, Command, RobotState
+from fistool.control.swing import swing_reference
+from fistool.errors import ParameterError
+from fistool.robot import load_robot
+
+
+def test_swing_reference_endpoints_apex_and_velocity():
+    p0, p1 = [0.0, 0.1, 0.02], [0.2, 0.12, 0.02]
+    T, h = 0.25, 0.06
+    p, v = swing_reference(p0, p1, 0.0, h, T)
+    np.testing.assert_allclose(p, p0)
+    np.testing.assert_allclose(v, 0, atol=1e-12)
+    p, v = swing_reference(p0, p1, 1.0, h, T)
+    np.testing.assert_allclose(p, p1)
+    np.testing.assert_allclose(v, 0, atol=1e-12)
+    p, _ = swing_reference(p0, p1, 0.5, h, T)
+    np.testing.assert_allclose(p, [0.1, 0.11, 0.02 + h])
+    for ph in (0.1, 0.37, 0.8):  # velocity is the derivative of position
+        eps = 1e-6
+        a, _ = swing_reference(p0, p1, ph - eps, h, T)
+        b, _ = swing_reference(p0, p1, ph + eps, h, T)
+        _, v = swing_reference(p0, p1, ph, h, T)
+        np.testing.assert_allclose(v, (np.array(b) - a) / (2 * eps * T), rtol=1e-5, atol=1e-8)
+
+
+def _state(robot, t=0.0, v=(0.0, 0.0, 0.0)):
+    q = np.concatenate([leg.q_standing for leg in robot.legs])
+    return RobotState(
+        t,
+        robot.q_standing[:3].copy(),
+        np.array([1.0, 0, 0, 0]),
+        np.array(v, dtype=float),
+        np.zeros(3),
+        q,
+        np.zeros(len(q)),
+        np.ones(4, bool),
+    )
+
+
+@pytest.fixture(scope="module")
+def go1():
+    return load_robot("go1")
+
+
+@pytest.mark.parametrize(
+    "kind, order",
+    [
+        ("baseline-trot", [{"LF", "RH"}, {"RF", "LH"}]),
+        ("baseline-walk", [{"LH"}, {"LF"}, {"RH"}, {"RF"}]),
+    ],
+)
+def test_clocked_schedules_lift_legs_in_their_order(go1, kind, order):
+    c = Controller(go1, ControllerParams(kind=kind, start_delay_s=0.0))
+    s = _state(go1)
+    c.reset(s)
+    events = []
+    for i in range(1, 800):
+        s.t_s = i * 0.002
+        before = [st.mode for st in c.legs]
+        c.step(s, Command())
+        lifted = {
+            go1.leg_names[k]
+            for k, st in enumerate(c.legs)
+            if st.mode == SWING and before[k] == STANCE
+        }
+        if lifted:
+            events.append((s.t_s, lifted))
+    groups = [e[1] for e in events[: len(order)]]
+    assert groups == order
+    period = c.scheduler.period
+    first = [t for t, g in events if g == order[0]]
+    assert np.allclose(np.diff(first[:3]), period, atol=0.003)
+
+
+def test_swing_ends_without_contact_after_reaching_down(go1):
+    c = Controller(go1, ControllerParams(start_delay_s=0.0))
+    s = _state(go1)
+    s.foot_contact[:] = False
+    c.reset(s)
+    t_lift = None
+    for i in range(1, 400):
+        s.t_s = i * 0.002
+        c.step(s, Command())
+        if c.legs[0].mode == SWING and t_lift is None:
+            t_lift = s.t_s
+        if t_lift is not None and c.legs[0].mode == STANCE:
+            assert s.t_s - t_lift == pytest.approx(1.5 * c.p.swing_time_s, abs=0.005)
+            return
+    pytest.fail("swing never ended")
+
+
+def test_raibert_target_on_a_treadmill(go1):
+    """Body still over the world, surface moving back at 0.5 m/s: land ahead of the hip by
+    half the stance travel, v_rel T_st / 2, and keep the lateral offset."""
+    kin = Kinematics(go1)
+    s = _state(go1)
+    kin.update(s)
+    from fistool.control.gait import LegStatus
+
+    legs = [
+        LegStatus(mode=SWING, since_s=0.0, liftoff_pos=kin.foot_pos[k].copy()) for k in range(4)
+    ]
+    s.t_s = 0.25  # swing over: remaining = 0
+    ctx = GaitContext(
+        s, kin, Command(), legs, np.zeros(3), np.array([-0.5, 0, 0]), 0.25, 0.3, go1.hip_height_m
+    )
+    for k, leg in enumerate(go1.legs):
+        tgt = raibert_target(ctx, k, gain=0.5, max_step_m=1.0)
+        assert tgt[0] - kin.hip_pos[k, 0] == pytest.approx(0.5 * 0.3 * 0.5)
+        assert tgt[1] - kin.hip_pos[k, 1] == pytest.approx(leg.foot_offset_y)
+    tgt = raibert_target(ctx, 0, gain=0.5, max_step_m=0.05)
+    assert np.hypot(
+        *(tgt[:2] - kin.hip_pos[0, :2] - [0, go1.legs[0].foot_offset_y])
+    ) == pytest.approx(0.05)
+
+
+def test_controller_rejects_bad_parameters():
+    with pytest.raises(ParameterError, match="controller.kind"):
+        ControllerParams(kind="utility-ish")
+    with pytest.raises(ParameterError, match="swing_time_s"):
+        ControllerParams(swing_time_s=0.0)

@@ -1,0 +1,138 @@
+"""Closed-loop behaviour: the baseline stands, trots and walks in place without falling."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+from fistool.sim.runner import ScenarioRun
+from fistool.sim.scenario import list_scenarios, load_scenario
+
+
+class ListSink:
+    def __init__(self) -> None:
+        self.records: list[dict[str, Any]] = []
+        self.meta: dict[str, Any] | None = None
+        self.summary: dict[str, Any] | None = None
+        self.mjcf = ""
+
+    def start(self, meta, mjcf_xml):
+        self.meta, self.mjcf = meta, mjcf_xml
+
+    def tick(self, t_s, record):
+        self.records.append(record)
+
+    def flush(self):
+        pass
+
+    def finish(self, summary):
+        self.summary = summary
+
+
+def _run(name, sets=(), **kw):
+    sc, _, _ = load_scenario(name, list(sets), **kw)
+    sink = ListSink()
+    summary = ScenarioRun(sc).run(sink)
+    return summary, sink
+
+
+def _series(sink, f):
+    return np.array([f(r) for r in sink.records])
+
+
+def test_every_shipped_scenario_runs_a_second():
+    for name, _ in list_scenarios():
+        summary, sink = _run(name, ["duration_s=1.0"])
+        assert not summary.fell, name
+        assert (
+            len(sink.records) == 500
+            and sink.summary is not None
+            and sink.mjcf.startswith("<mujoco")
+        )
+
+
+def test_stand_holds_still():
+    summary, sink = _run("stand", ["duration_s=2"])
+    z = _series(sink, lambda r: r["base"]["pos"]["z"])
+    assert not summary.fell and sum(summary.steps.values()) == 0
+    assert np.ptp(z[250:]) < 0.005
+    fz = _series(sink, lambda r: sum(f["force"]["z"] for f in r["foot"].values()))
+    assert fz[-1] == pytest.approx(9.81 * 12.7, rel=0.1)  # the feet carry the robot's weight
+
+
+@pytest.mark.parametrize("robot", ["go1", "anymal_c"])
+def test_baseline_trot_tracks_speed_on_ground(robot):
+    summary, sink = _run("trot", ["duration_s=5"], robot=robot)
+    t = _series(sink, lambda r: r["t"])
+    v = _series(sink, lambda r: r["base"]["v_over_surface"])
+    assert not summary.fell
+    assert np.mean(v[t > 2.5]) == pytest.approx(0.5, rel=0.1)
+    assert min(summary.steps.values()) >= 6
+
+
+def test_treadmill_trot_walks_in_place_while_the_belt_moves_its_feet():
+    summary, sink = _run("treadmill-trot", ["duration_s=5"])
+    t = _series(sink, lambda r: r["t"])
+    x = _series(sink, lambda r: r["base"]["pos"]["x"])
+    late = t > 2.5
+    assert not summary.fell
+    assert abs(x[late][-1] - x[late][0]) < 0.15  # holds its place over the world
+    # Physically: a foot in contact moves backward with the belt.
+    lf_x = _series(sink, lambda r: r["foot"]["LF"]["x"])
+    lf_c = _series(sink, lambda r: r["foot"]["LF"]["contact"])
+    dx = np.diff(lf_x) / 0.002
+    both = (lf_c[1:] == 1) & (lf_c[:-1] == 1) & late[1:]
+    assert np.median(dx[both]) == pytest.approx(-0.5, abs=0.05)
+    v = _series(sink, lambda r: r["base"]["v_over_surface"])
+    assert np.mean(v[late]) == pytest.approx(0.5, rel=0.1)
+    assert summary.steps["LF"] >= 6
+
+
+def test_same_scenario_and_seed_give_identical_records():
+    sets = ["duration_s=1.5", "sensor_noise.joint_vel_rps=0.05"]
+    a = _run("trot", sets, seed=3)[1].records
+    b = _run("trot", sets, seed=3)[1].records
+    c = _run("trot", sets, seed=4)[1].records
+    assert a == b
+    assert a != c
+
+
+def test_a_large_push_is_a_fall_with_its_time_not_an_error():
+    summary, _ = _run(
+        "stand", ["duration_s=3", "pushes=[{t_s=1.0, impulse_Ns=[0, 60, 0], duration_s=0.1}]"]
+    )
+    assert summary.fell and summary.fall_time_s > 1.0 and summary.fall_reason
+    assert summary.duration_s == pytest.approx(summary.fall_time_s, abs=0.01)
+
+
+def test_push_is_logged_as_applied():
+    _, sink = _run(
+        "stand", ["duration_s=1.5", "pushes=[{t_s=1.0, impulse_Ns=[3, 0, 0], duration_s=0.1}]"]
+    )
+    fx = _series(sink, lambda r: r["ext"]["force"]["x"])
+    assert fx.sum() * 0.002 == pytest.approx(3.0, rel=1e-6)
+    vx = _series(sink, lambda r: r["base"]["vel"]["x"])
+    assert vx[int(1.1 / 0.002)] > 0.1  # it moved
+
+
+def test_leash_pulls_the_robot_along():
+    summary, sink = _run(
+        "trot",
+        ["duration_s=5", "command=[]", "leash={rest_length_m=0.6, start_s=0.5, speed_mps=0.4}"],
+    )
+    x = _series(sink, lambda r: r["base"]["pos"]["x"])
+    tension = _series(sink, lambda r: r["ext"]["leash_tension"])
+    assert not summary.fell
+    assert tension.max() > 1.0 and x[-1] - x[0] > 0.8
+
+
+def test_injury_restricts_the_simulated_joint_range():
+    sc, _, _ = load_scenario("stand", ["injury={leg='RH', half_range_rad=0.1}"])
+    run = ScenarioRun(sc)
+    leg = run.robot.leg("RH")
+    for k, jn in enumerate(leg.joint_names):
+        lo, hi = run.m.jnt_range[run.m.joint(jn).id]
+        assert hi - lo <= 0.2 + 1e-9
+        assert lo <= leg.q_standing[k] <= hi

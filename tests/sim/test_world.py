@@ -1,0 +1,88 @@
+"""Belts, boards, schedules and disturbances, checked against MuJoCo and closed forms."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from fistool.robot import load_robot
+from fistool.sim.disturbance import LeashModel, PushSchedule
+from fistool.sim.mjcf import SimParams
+from fistool.sim.scenario import Belt, Board, Leash, Push, SpeedPoint, World
+from fistool.sim.world import add_world, board_ranges, enable_belts, scheduled, surface_at
+
+
+def test_schedule_steps_and_ramps():
+    pts = (SpeedPoint(1.0, 0.3), SpeedPoint(3.0, 0.6))
+    assert scheduled(pts, 0.5, 1.0) == 0.0
+    assert scheduled(pts, 1.5, 1.0) == pytest.approx(0.15)
+    assert scheduled(pts, 2.5, 1.0) == pytest.approx(0.3)
+    assert scheduled(pts, 3.25, 1.0) == pytest.approx(0.375)
+    assert scheduled(pts, 9.0, 1.0) == pytest.approx(0.6)
+    assert scheduled(pts, 3.0, 0.0) == pytest.approx(0.6)
+
+
+@pytest.fixture(scope="module")
+def go1():
+    return load_robot("go1")
+
+
+def test_belt_carries_a_box_at_its_speed(go1):
+    spec = mujoco.MjSpec()
+    surfaces = add_world(
+        spec, World(belts=(Belt(speed=(SpeedPoint(0, 0.4),)),)), go1, np.zeros((4, 2)), SimParams()
+    )
+    body = spec.worldbody.add_body(pos=[0, 0, 0.05])
+    body.add_freejoint()
+    body.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.1, 0.1, 0.04], mass=2.0)
+    m = spec.compile()
+    d = mujoco.MjData(m)
+    enable_belts(m)
+    m.geom_surfacevel[m.geom("belt_belt").id, 0] = -0.4
+    for _ in range(1500):
+        mujoco.mj_step(m, d)
+    assert d.qvel[0] == pytest.approx(-0.4, abs=1e-3)
+    assert [s.kind for s in surfaces] == ["belt", "ground"]
+
+
+def test_boards_lie_under_their_legs_and_win_over_belts(go1):
+    feet = np.array([[0.19, 0.13], [0.19, -0.13], [-0.19, 0.13], [-0.19, -0.13]])
+    b = Board(under_legs=("LF", "LH"), pad_m=(0.1, 0.05))
+    xr, yr = board_ranges(b, go1, feet)
+    assert xr == pytest.approx((-0.29, 0.29)) and yr == pytest.approx((0.08, 0.18))
+    spec = mujoco.MjSpec()
+    surfaces = add_world(spec, World(belts=(Belt(),), boards=(b,)), go1, feet, SimParams())
+    kinds = [surfaces[surface_at(surfaces, x, y)].kind for x, y in feet]
+    assert kinds == ["board", "belt", "board", "belt"]
+    assert surfaces[surface_at(surfaces, 0.0, 5.0)].kind == "ground"
+
+
+def test_push_forces_integrate_to_the_impulse_in_the_heading_frame():
+    dt = 0.002
+    sched = PushSchedule((Push(t_s=1.0, impulse_Ns=(6.0, 0.0, 0.0), duration_s=0.2),), dt)
+    yaw = np.pi / 2  # facing +y: a forward push is along world +y
+    J = sum(sched.force(i, yaw)[0] * dt for i in range(1000))
+    np.testing.assert_allclose(J, [0.0, 6.0, 0.0], atol=1e-9)
+    assert sched.force(499, 0.0)[1] == -1 and sched.force(500, 0.0)[1] == 0
+    assert sched.force(599, 0.0)[1] == 0 and sched.force(600, 0.0)[1] == -1
+
+
+def test_leash_pulls_only_when_taut():
+    leash = Leash(
+        rest_length_m=1.0, stiffness_Npm=100.0, damping_Nspm=0.0, speed_mps=0.5, start_s=0.0
+    )
+    lm = LeashModel(leash, np.zeros(3), np.zeros(3))
+    f, tension, handle = lm.force(0.0, np.zeros(3), np.zeros(3))
+    assert tension == 0 and np.allclose(handle, [1, 0, 0])
+    f, tension, handle = lm.force(2.0, np.zeros(3), np.zeros(3))  # handle 1 m further on
+    assert tension == pytest.approx(100.0) and np.allclose(f, [100, 0, 0])
+    damped = LeashModel(
+        Leash(
+            rest_length_m=1.0, stiffness_Npm=100.0, damping_Nspm=10.0, speed_mps=0.5, start_s=0.0
+        ),
+        np.zeros(3),
+        np.zeros(3),
+    )
+    _, t2, _ = damped.force(2.0, np.zeros(3), np.zeros(3))
+    assert t2 == pytest.approx(100.0 + 10.0 * 0.5, rel=1e-3)  # stretching at the handle's speed
