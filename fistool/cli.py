@@ -137,7 +137,16 @@ def run_scenario_cmd(
     quiet: bool,
 ) -> None:
     """Run scenario NAME_OR_FILE (a shipped name such as `trot`, or a TOML file) and log it."""
-    from fistool.log.record import format_run, format_scenario_list, run_and_log
+    try:
+        from fistool.log.record import format_run, format_scenario_list, run_and_log
+    except (ImportError, AttributeError, OSError) as err:  # MuJoCo fails at import on bad GL
+        import os
+
+        from fistool.errors import SimulationError
+
+        gl = os.environ.get("MUJOCO_GL")
+        hint = f" (MUJOCO_GL={gl} is set; unset it or install that GL backend)" if gl else ""
+        raise SimulationError(f"cannot import MuJoCo: {err}{hint}") from err
 
     if list_:
         click.echo(format_scenario_list())
@@ -176,3 +185,7 @@ def run_scenario_cmd(
         if bar is not None:
             bar.__exit__(None, None, None)
     click.echo(format_run(result))
+
+
+if __name__ == "__main__":
+    main()

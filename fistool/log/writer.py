@@ -118,6 +118,7 @@ class McapSink:
         if self._finished:
             return
         self._finished = True
+        self._w.flush()  # the summary follows every message in the file
         self._w.add_metadata(SUMMARY_NAME, _meta_strings({"summary": summary}))
         self._w.finish()
         self._f.close()

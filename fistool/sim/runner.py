@@ -344,7 +344,7 @@ class ScenarioRun:
                         break
                     view.sync()
                 if renderer is not None and t >= next_frame:
-                    renderer.update_scene(d, camera=-1)
+                    renderer.update_scene(d, camera=self._camera)
                     frames.append(renderer.render().copy())
                     next_frame += 1 / 30
             t = d.time
@@ -460,6 +460,13 @@ class ScenarioRun:
     def _open_renderer(self, video: str | None, summary: RunSummary) -> tuple[list[Any], Any]:
         if not video:
             return [], None
+        cam = mujoco.MjvCamera()
+        cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+        cam.trackbodyid = self.idx.base_body_id
+        cam.distance = 6.0 * self.robot.hip_height_m
+        cam.elevation = -15.0
+        cam.azimuth = 135.0
+        self._camera = cam
         try:
             return [], mujoco.Renderer(self.m, 360, 480)
         except Exception as err:  # no OpenGL (EGL/OSMesa/GLFW) on this machine

@@ -68,6 +68,9 @@ def add_world(
         condim=3,
         solref=[params.contact_timeconst_s, 1.0],
     )
+    light = spec.worldbody.add_light(pos=[0, 0, 6], dir=[0.3, 0.2, -1])
+    light.type = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL
+    light.diffuse = [0.8, 0.8, 0.8]
     surfaces: list[Surface] = []
     for b in world.boards:
         xr, yr = board_ranges(b, robot, foot_xy)

@@ -1,0 +1,140 @@
+"""MCAP logs: round trip, provenance, unfinished files, bad files, SIGINT."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from mcap.writer import Writer
+
+from fistool.errors import LogFormatError
+from fistool.log.reader import read_log
+from fistool.log.record import run_and_log
+from fistool.log.writer import McapSink, check_log_path
+
+
+@pytest.fixture(scope="module")
+def logged(tmp_path_factory):
+    out = tmp_path_factory.mktemp("logs") / "trot.mcap"
+    return run_and_log("trot", ["duration_s=2.5"], out=out)
+
+
+def test_round_trip_holds_every_tick_provenance_and_model(logged):
+    log = read_log(logged.log_path)
+    assert not log.unfinished
+    state = log.messages["/state"]
+    tf = log.messages["/tf"]
+    assert len(state) == len(tf) == 1250
+    t0, first = state[0]
+    assert t0 == 0 and first["t"] == 0.0
+    # log_time is simulated time.
+    assert state[100][0] == pytest.approx(100 * 2_000_000, abs=10)
+    rec = state[-1][1]
+    for key in ("base", "joint", "foot", "cmd", "belts", "ext", "ctrl"):
+        assert key in rec
+    assert set(rec["foot"]) == {"LF", "RF", "LH", "RH"}
+    assert len(rec["joint"]["q"]) == 12 and "x_hip" in rec["foot"]["LF"]
+    assert tf[-1][1]["child_frame_id"] == "base" and tf[-1][1]["parent_frame_id"] == "world"
+    meta = log.meta
+    assert meta["scenario"] == "trot" and meta["robot"] == "go1" and meta["seed"] == 0
+    assert "[[command]]" in meta["scenario_text"] and meta["params"]["duration_s"] == 2.5
+    assert meta["versions"]["mujoco"] and meta["git_revision"]
+    assert log.mjcf is not None and log.mjcf.startswith("<mujoco")
+    assert log.summary is not None and log.summary["fell"] is False
+
+
+def test_unfinished_log_is_read_up_to_its_last_flush(logged, tmp_path):
+    data = Path(logged.log_path).read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: int(len(data) * 0.85)])  # inside the last second's chunk
+    log = read_log(cut)
+    assert log.unfinished and log.summary is None
+    n = len(log.messages.get("/state", []))
+    assert 500 <= n < 1250  # whole flushed seconds survive
+    assert log.meta["scenario"] == "trot"
+
+
+def test_aborted_sink_leaves_a_readable_file(tmp_path):
+    p = tmp_path / "a.mcap"
+    sink = McapSink(p)
+    sink.start({"scenario": "x"}, "<mujoco/>")
+    for i in range(10):
+        sink.tick(
+            i * 0.002,
+            {
+                "t": i * 0.002,
+                "base": {"pos": {"x": 0, "y": 0, "z": 0}, "quat": {"w": 1, "x": 0, "y": 0, "z": 0}},
+            },
+        )
+    sink.flush()
+    sink.abort()
+    log = read_log(p)
+    assert log.unfinished and len(log.messages["/state"]) == 10
+
+
+def test_bad_files_are_named(tmp_path):
+    with pytest.raises(LogFormatError, match="no such file"):
+        read_log(tmp_path / "none.mcap")
+    junk = tmp_path / "junk.mcap"
+    junk.write_text("hello")
+    with pytest.raises(LogFormatError, match="not an MCAP file"):
+        read_log(junk)
+    foreign = tmp_path / "foreign.mcap"
+    with open(foreign, "wb") as f:
+        w = Writer(f)
+        w.start(profile="ros2", library="x")
+        w.finish()
+    with pytest.raises(LogFormatError, match="not a fistool log"):
+        read_log(foreign)
+    with pytest.raises(LogFormatError, match="is a folder"):
+        check_log_path(tmp_path)
+    with pytest.raises(LogFormatError, match="cannot create its folder"):
+        check_log_path(junk / "x.mcap")  # parent is a file
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root can write anywhere")
+def test_unwritable_log_folder(tmp_path):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    with pytest.raises(LogFormatError, match="not writable"):
+        check_log_path(ro / "x.mcap")
+
+
+def test_sigint_finishes_the_log_cleanly(tmp_path):
+    out = tmp_path / "int.mcap"
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "fistool.cli",
+            "run",
+            "scenario",
+            "trot",
+            "--set",
+            "duration_s=60",
+            "--out",
+            str(out),
+            "--quiet",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.time() + 60
+    while time.time() < deadline:  # wait for the run to have logged something
+        if out.exists() and out.stat().st_size > 200_000:
+            break
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 0, stderr
+    assert "interrupted" in stdout
+    log = read_log(out)
+    assert not log.unfinished and log.summary["interrupted"] is True
+    assert len(log.messages["/state"]) > 100
