@@ -26,13 +26,24 @@ def record_problems(seconds: float = 3.0) -> list[tuple[np.ndarray, ...]]:
 
     def spy(self, *a, **k):  # noqa: ANN001, ANN002, ANN003
         f = orig(self, *a, **k)
-        probs.append(self.last_problem)
+        H, g, C, lo, hi = self.last_problem
+        # DAQP takes the first len(lo) - rows bounds as simple bounds; the others need rows.
+        C = np.vstack([np.eye(H.shape[0]), C])
+        probs.append((H, g, C, lo, hi))
         return f
 
     balance.ForceQP.solve = spy  # type: ignore[method-assign]
+    orig_init = balance.ForceQP.__init__
+
+    def init(self, *a, **k):  # noqa: ANN001, ANN002, ANN003
+        orig_init(self, *a, **k)
+        self.keep_problems = True
+
+    balance.ForceQP.__init__ = init  # type: ignore[method-assign]
     sc, _, _ = load_scenario("trot", [f"duration_s={seconds}"])
     ScenarioRun(sc).run()
     balance.ForceQP.solve = orig  # type: ignore[method-assign]
+    balance.ForceQP.__init__ = orig_init  # type: ignore[method-assign]
     return probs
 
 

@@ -13,7 +13,9 @@ would not give the same log).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import Any
 
 import daqp
 import numpy as np
@@ -97,100 +99,120 @@ class ForceQP:
             leg_cols: per leg, its joints' indices in the actuated-joint vector.
             tau_span: ``(nj,)`` half-range of each joint's torque limits, N m.
         """
-        joints_per_leg = [len(c) for c in leg_cols]
         self.leg_cols = leg_cols
         self.tau_span = np.maximum(np.asarray(tau_span, dtype=float), 1e-6)
         self.mg = mass_kg * GRAVITY
         self.gains = gains
         L = max(body_length_m, 0.1)
-        n_legs = len(joints_per_leg)
+        n_legs = len(leg_cols)
         self.n_legs = n_legs
         n = 3 * n_legs
+        nj = len(self.tau_span)
         self.n = n
-        self.nj = joints_per_leg
-        n_in = 5 * n_legs + sum(joints_per_leg)
         mu_eff = mu * gains.friction_margin
-        cone = np.array(
-            [[1, 0, -mu_eff], [-1, 0, -mu_eff], [0, 1, -mu_eff], [0, -1, -mu_eff], [0, 0, 1.0]]
-        )
-        self.C = np.zeros((n_in, n))
-        self.cone_lo = np.full(n_in, -_FREE)
-        self.cone_hi = np.zeros(n_in)
-        self.torque_rows: list[slice] = []
-        row = 0
-        self.fz_rows = []
-        for i, nj in enumerate(joints_per_leg):
-            self.C[row : row + 5, 3 * i : 3 * i + 3] = cone
-            self.fz_rows.append(row + 4)
-            row += 5
-            self.torque_rows.append(slice(row, row + nj))
-            row += nj
+        # Rows: friction pyramid (4 per leg), then one per joint (torque limits). Normal-force
+        # limits are simple bounds on the unknowns.
+        cone = np.array([[1, 0, -mu_eff], [-1, 0, -mu_eff], [0, 1, -mu_eff], [0, -1, -mu_eff]])
+        self.n_cone = 4 * n_legs
+        self.C = np.zeros((self.n_cone + nj, n))
+        for i in range(n_legs):
+            self.C[4 * i : 4 * i + 4, 3 * i : 3 * i + 3] = cone
+        self._torque_factor = (-self.mg / self.tau_span)[:, None]
         # Wrench rows over m g (forces) and m g L (moments), so both weigh alike; the vertical
         # force weighs 3x, so body height is kept when the moments cannot all be met.
         self.scale = np.array([1, 1, 3, 1 / L, 1 / L, 1 / L]) / self.mg
         self.A = np.zeros((6, n))  # maps x = F / (m g) to the scaled wrench
         for i in range(n_legs):
             self.A[0:3, 3 * i : 3 * i + 3] = np.diag(self.scale[:3] * self.mg)
+        self._moment_scale = self.scale[3] * self.mg
         self.reg = gains.regularization * np.eye(n)
-        self._sense = np.zeros(n_in, dtype=np.int32)
+        self._sense = np.zeros(n + self.n_cone + nj, dtype=np.int32)
+        self._lo = np.zeros(n + self.n_cone + nj)
+        self._hi = np.zeros(n + self.n_cone + nj)
+        self._inv_span = 1.0 / self.tau_span
+        self.keep_problems = False  # benchmarks/bench_qp.py records every problem
+        self._bounds: dict[tuple[bool, ...], Any] = {}
         self.last_iterations = 0
         self.solved = True
         self.failures = 0  # ticks where the QP found no solution (reported in the log)
+
+    def _stance_bounds(
+        self, stance: tuple[bool, ...]
+    ) -> tuple[FloatArray, FloatArray, NDArray[np.int64] | None]:
+        """Simple bounds on the unknowns, cone-row bounds, and the joints of swing legs (whose
+        torque rows are left free), for one set of stance legs."""
+        b = self._bounds.get(stance)
+        if b is None:
+            lo = np.full(self.n + self.n_cone, -_FREE)
+            hi = np.full(self.n + self.n_cone, _FREE)
+            hi[self.n :] = 0.0  # friction pyramid rows: <= 0
+            joint_stance = np.zeros(len(self.tau_span), dtype=bool)
+            for i, st in enumerate(stance):
+                if st:
+                    lo[3 * i + 2] = self.gains.fz_min_frac
+                    hi[3 * i + 2] = self.gains.fz_max_frac
+                    joint_stance[self.leg_cols[i]] = True
+                else:  # swing: no force at all
+                    lo[3 * i : 3 * i + 3] = 0.0
+                    hi[3 * i : 3 * i + 3] = 0.0
+            swing = np.flatnonzero(~joint_stance) + len(lo)
+            b = (lo, hi, swing if len(swing) else None)
+            self._bounds[stance] = b
+        return b
 
     def solve(
         self,
         wrench: FloatArray,
         r: FloatArray,
-        J: list[FloatArray],
+        J_act: FloatArray,
         gravity: FloatArray,
         tau_lo: FloatArray,
         tau_hi: FloatArray,
-        stance: list[bool],
+        stance: tuple[bool, ...],
     ) -> FloatArray:
         """Forces minimising the wrench error under friction, normal-force and torque limits.
 
         Args:
             wrench: ``(6,)`` desired total force (N) and moment about the CoM (N m), world.
             r: ``(n_legs, 3)`` feet relative to the CoM, world, m.
-            J: per leg, ``(3, n)`` foot Jacobian on its joints, world-aligned.
+            J_act: ``(3 n_legs, nj)`` foot Jacobians (feet in leg order, stacked) on the
+                actuated joints, world-aligned; joint torques are ``g - J_act^T F``.
             gravity, tau_lo, tau_hi: ``(nj,)`` gravity torques and torque limits, actuated
                 joint order.
             stance: per leg, whether it may push.
         """
         A, C = self.A, self.C
-        s = self.scale[3] * self.mg
-        for i, (x, y, z) in enumerate(r.tolist()):
-            c = 3 * i
-            A[3, c + 1], A[3, c + 2] = -z * s, y * s
-            A[4, c], A[4, c + 2] = z * s, -x * s
-            A[5, c], A[5, c + 1] = -y * s, x * s
+        # Moment rows: r_i x F_i, the skew matrix of each r_i (Python floats: one numpy call).
+        k = self._moment_scale
+        mx: list[float] = []
+        my: list[float] = []
+        mz: list[float] = []
+        for x, y, z in r.tolist():
+            mx += (0.0, -z * k, y * k)
+            my += (z * k, 0.0, -x * k)
+            mz += (-y * k, x * k, 0.0)
+        A[3:6] = (mx, my, mz)
         b = wrench * self.scale
         H = A.T @ A + self.reg
         g = -(b @ A)
-        lo = self.cone_lo.copy()
-        hi = self.cone_hi.copy()
-        fz_min, fz_max = self.gains.fz_min_frac, self.gains.fz_max_frac
-        span = self.tau_span
-        for i, rows in enumerate(self.torque_rows):
-            cols = self.leg_cols[i]
-            sp = span[cols]
-            C[rows, 3 * i : 3 * i + 3] = J[i].T * (-self.mg / sp)[:, None]
-            if stance[i]:
-                lo[self.fz_rows[i]] = fz_min
-                hi[self.fz_rows[i]] = fz_max
-                lo[rows] = (tau_lo[cols] - gravity[cols]) / sp
-                hi[rows] = (tau_hi[cols] - gravity[cols]) / sp
-            else:
-                lo[self.fz_rows[i]] = 0.0  # fz = 0 and the cone then pins fx = fy = 0
-                lo[rows] = -_FREE
-                hi[rows] = _FREE
-        self.last_problem = (H, g, C.copy(), lo, hi)  # for benchmarks/bench_qp.py
+        C[self.n_cone :] = J_act.T * self._torque_factor
+        lo_b, hi_b, swing_joints = self._stance_bounds(stance)
+        nb = len(lo_b)
+        lo, hi = self._lo, self._hi
+        lo[:nb], hi[:nb] = lo_b, hi_b
+        lo[nb:] = (tau_lo - gravity) * self._inv_span
+        hi[nb:] = (tau_hi - gravity) * self._inv_span
+        if swing_joints is not None:
+            lo[swing_joints] = -_FREE
+            hi[swing_joints] = _FREE
+        if self.keep_problems:
+            self.last_problem = (H, g, C.copy(), lo.copy(), hi.copy())
         x, _, exitflag, info = daqp.solve(H, g, C, hi, lo, self._sense)
         self.last_iterations = int(info["iterations"])
         self.solved = exitflag > 0
         if not self.solved:
             self.failures += 1
-        if not self.solved or not np.all(np.isfinite(x)):
+        if not self.solved or not math.isfinite(float(x.sum())):
             # No solution within the torque limits: share the weight evenly.
             k = max(sum(stance), 1)
             x = np.array([[0.0, 0.0, 1.0 / k if st else 0.0] for st in stance]).ravel()

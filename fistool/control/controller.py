@@ -10,6 +10,7 @@ It never touches the simulator: it could run on hardware with a state estimator 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -147,6 +148,7 @@ class Controller:
         self.alpha_surface = 1 - np.exp(-2 * np.pi * self.p.surface_filter_hz * self.dt)
         self.tau = np.zeros(len(self.kin.act_v))
         self._ref_xy: FloatArray | None = None
+        self._leg_names = robot.leg_names
         self._ref_yaw = 0.0
 
     def _leg_mass(self, joints: tuple[str, ...]) -> float:
@@ -176,15 +178,20 @@ class Controller:
         kin = self.kin
         kin.update(s)
         t = s.t_s
-        yaw = yaw_of(kin.R)
-        cy, sy = np.cos(yaw), np.sin(yaw)
+        yaw = math.atan2(kin.R_list[1][0], kin.R_list[0][0])
+        cy, sy = math.cos(yaw), math.sin(yaw)
         v_cmd = np.array([cy * cmd.vx_mps - sy * cmd.vy_mps, sy * cmd.vx_mps + cy * cmd.vy_mps, 0])
 
-        stance_mask = [st.mode == STANCE for st in self.legs]
-        if any(stance_mask):
-            vs = kin.foot_vel[stance_mask].mean(axis=0)
-            vs[2] = 0.0
-            self.surface_vel += self.alpha_surface * (vs - self.surface_vel)
+        # Velocity of the surface under the stance feet (leg kinematics only), low-passed.
+        foot_vel = kin.foot_vel.tolist()
+        stance_vel = [v for v, st in zip(foot_vel, self.legs, strict=True) if st.mode == STANCE]
+        if stance_vel:
+            n = len(stance_vel)
+            a = self.alpha_surface
+            sv = self.surface_vel
+            sx, sy_, _ = sv.tolist()
+            sv[0] = sx + a * (sum(v[0] for v in stance_vel) / n - sx)
+            sv[1] = sy_ + a * (sum(v[1] for v in stance_vel) / n - sy_)
 
         ctx = GaitContext(
             s,
@@ -211,14 +218,14 @@ class Controller:
                 st.mode, st.since_s = SWING, t
                 st.liftoff_pos = kin.foot_pos[k].copy()
 
-        stance_mask = [st.mode == STANCE for st in self.legs]
+        stance_mask = tuple(st.mode == STANCE for st in self.legs)
         wrench = self._body_wrench(s, v_cmd, cmd, stance_mask)
         gravity = kin.gravity
         if any(stance_mask):
             forces = self.qp.solve(
                 wrench,
                 kin.foot_pos - kin.com,
-                kin.J,
+                kin.J_act,
                 gravity,
                 self.tau_lo,
                 self.tau_hi,
@@ -226,14 +233,13 @@ class Controller:
             )
         else:
             forces = np.zeros((len(self.legs), 3))
-        tau = np.empty_like(gravity)
+        # One torque map for all legs: tau = g + J^T F with F = -(ground force) on stance feet
+        # and the swing PD's virtual force on swing feet.
+        F_all = -forces
         foot_pos = kin.foot_pos.tolist()
-        foot_vel = kin.foot_vel.tolist()
         kp = self.kp_swing
         for k, st in enumerate(self.legs):
-            cols = kin.leg_cols[k]
             if st.mode == STANCE:
-                tau[cols] = gravity[cols] - forces[k] @ kin.J[k]
                 continue
             st.target = self.scheduler.touchdown_target(ctx, k)
             phase = (t - st.since_s) / T
@@ -245,14 +251,16 @@ class Controller:
                 v_ref[2] = -0.5
             kd = self.kd_swing[k]
             p, v = foot_pos[k], foot_vel[k]
-            F = np.array([kp * (p_ref[i] - p[i]) + kd * (v_ref[i] - v[i]) for i in range(3)])
-            tau[cols] = gravity[cols] + F @ kin.J[k]
-        np.clip(tau, self.tau_lo, self.tau_hi, out=tau)
+            F_all[k] = [kp * (p_ref[i] - p[i]) + kd * (v_ref[i] - v[i]) for i in range(3)]
+        tau = gravity + F_all.ravel() @ kin.J_act
+        np.minimum(
+            np.maximum(tau, self.tau_lo, out=tau), self.tau_hi, out=tau
+        )  # np.clip: 10x slower
         self.tau = tau
         return tau, self._terms(wrench, forces, t)
 
     def _body_wrench(
-        self, s: RobotState, v_cmd: FloatArray, cmd: Command, stance: list[bool]
+        self, s: RobotState, v_cmd: FloatArray, cmd: Command, stance: tuple[bool, ...]
     ) -> FloatArray:
         g = self.p.balance
         kin = self.kin
@@ -272,7 +280,7 @@ class Controller:
         self._ref_xy[:] = (rx, ry)
         self._ref_yaw += cmd.yaw_rate_rps * dt
         if any(stance):
-            zs = [z for z, st in zip(kin.foot_pos[:, 2].tolist(), stance, strict=True) if st]
+            zs = [p[2] for p, st in zip(kin.foot_pos.tolist(), stance, strict=True) if st]
             ground = sum(zs) / len(zs)
         else:
             ground = pz - self.base_height
@@ -280,8 +288,8 @@ class Controller:
         ay = g.kp_xy * ey + g.kd_xy * (vcy - vy)
         az = g.kp_height * (ground + self.base_height - pz) - g.kd_height * vz
         # Attitude error: rotation vector (small-angle) of R_des R^T, R_des the yaw reference.
-        c, sn = np.cos(self._ref_yaw), np.sin(self._ref_yaw)
-        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = kin.R.tolist()
+        c, sn = math.cos(self._ref_yaw), math.sin(self._ref_yaw)
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = kin.R_list
         # Skew part of E = R_des R^T, written out (R_des's last row is [0, 0, 1]).
         e = [
             0.5 * (r12 - (sn * r20 + c * r21)),
@@ -306,7 +314,7 @@ class Controller:
     def _terms(self, wrench: FloatArray, forces: FloatArray, t: float) -> dict[str, Any]:
         legs = {}
         f = forces.tolist()
-        for k, name in enumerate(self.robot.leg_names):
+        for k, name in enumerate(self._leg_names):
             st = self.legs[k]
             legs[name] = {
                 "swing": int(st.mode == SWING),

@@ -10,7 +10,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from fistool.control.state import RobotState, quat_to_matrix
+from fistool.control.state import RobotState, quat_to_rows
 from fistool.robot.model import RobotModel
 
 FloatArray = NDArray[np.float64]
@@ -21,11 +21,11 @@ class Kinematics:
     """Per-tick kinematic quantities of ``robot``.
 
     After :meth:`update`:
-        R: ``(3, 3)`` base orientation.
+        R: ``(3, 3)`` base orientation (``R_list``: the same as nested lists).
         foot_pos, foot_vel: ``(n_legs, 3)`` foot positions (m) and velocities (m/s), world.
         hip_pos: ``(n_legs, 3)`` hip positions, world, m.
-        J: ``(n_legs, 3, n_leg_joints)`` translational foot Jacobians on each leg's own joints,
-            world-aligned.
+        J_act: ``(3 n_legs, nj)`` translational foot Jacobians, world-aligned, stacked (feet in
+            leg order) on the actuated joints; leg ``k``'s own joints are ``leg_cols[k]``.
         gravity: ``(nj,)`` joint torques holding the legs against gravity, N m.
         com: ``(3,)`` centre of mass, world, m.
     """
@@ -51,7 +51,7 @@ class Kinematics:
         # Slices where indices are contiguous (the usual case): fancy indexing costs more.
         self._q_slice = _as_slice(self.act_q)
         self._v_slice = _as_slice(self.act_v)
-        self._leg_slices = [_as_slice(v) for v in self.leg_v]
+
         self.foot_ids = [m.getFrameId(leg.foot_frame) for leg in robot.legs]
         self.hip_base = np.array([leg.hip_base for leg in robot.legs])
         self.n_legs = len(robot.legs)
@@ -61,16 +61,19 @@ class Kinematics:
         pin.centerOfMass(m, data, robot.q_standing)
         self.com_base = np.array(data.com[0]) - robot.q_standing[:3]  # base level at standing
         self.R = np.eye(3)
+        self.R_list = self.R.tolist()
         self.foot_pos = np.zeros((self.n_legs, 3))
         self.foot_vel = np.zeros((self.n_legs, 3))
         self.hip_pos = np.zeros((self.n_legs, 3))
-        self.J = [np.zeros((3, len(c))) for c in self.leg_cols]
+        self._J_all = np.zeros((3 * self.n_legs, m.nv))
+        self.J_act = np.zeros((3 * self.n_legs, len(self.act_v)))
         self.gravity = np.zeros(len(self.act_v))
         self.com = np.zeros(3)
 
     def update(self, s: RobotState) -> None:
         m, data = self.model, self.data
-        R = quat_to_matrix(s.base_quat)
+        R_list = quat_to_rows(s.base_quat)
+        R = np.array(R_list)
         q, v = self.q, self.v
         q[:3] = s.base_pos
         w, x, y, z = s.base_quat.tolist()
@@ -83,12 +86,14 @@ class Kinematics:
         pin.updateFramePlacements(m, data)
         self.gravity = pin.computeGeneralizedGravity(m, data, q)[self._v_slice]
         oMf = data.oMf
-        Js = [pin.getFrameJacobian(m, data, fid, LWA)[:3] for fid in self.foot_ids]
-        J_all = np.vstack(Js)  # (3 n_legs, nv)
+        J_all, foot_pos = self._J_all, self.foot_pos
+        for k, fid in enumerate(self.foot_ids):
+            J_all[3 * k : 3 * k + 3] = pin.getFrameJacobian(m, data, fid, LWA)[:3]
+            foot_pos[k] = oMf[fid].translation
         self.foot_vel = (J_all @ v).reshape(-1, 3)
-        self.foot_pos = np.array([oMf[fid].translation for fid in self.foot_ids])
-        self.J = [Jf[:, sl] for Jf, sl in zip(Js, self._leg_slices, strict=True)]
+        self.J_act = J_all[:, self._v_slice]
         self.R = R
+        self.R_list = R_list
         self.hip_pos = s.base_pos + self.hip_base @ R.T
         self.com = s.base_pos + R @ self.com_base
 

@@ -57,16 +57,19 @@ class Command:
     yaw_rate_rps: float = 0.0
 
 
+def quat_to_rows(q: FloatArray) -> list[list[float]]:
+    """Rows of the rotation matrix of a unit quaternion ``(w, x, y, z)`` (plain floats)."""
+    w, x, y, z = q.tolist()
+    return [
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ]
+
+
 def quat_to_matrix(q: FloatArray) -> FloatArray:
     """``(3, 3)`` rotation matrix of a unit quaternion ``(w, x, y, z)``."""
-    w, x, y, z = q.tolist()
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
+    return np.array(quat_to_rows(q))
 
 
 def yaw_of(R: FloatArray) -> float:

@@ -53,7 +53,11 @@ def _meta_strings(meta: dict[str, Any]) -> dict[str, str]:
 class McapSink:
     """Writes a run to ``path`` as MCAP. Open it before the run: a bad path fails early."""
 
-    def __init__(self, path: str | Path, compression: str = "zstd") -> None:
+    def __init__(
+        self, path: str | Path, compression: str = "lz4", tf_period_s: float = 0.02
+    ) -> None:
+        """``tf_period_s``: the base's FrameTransform is written every this many seconds (50 Hz
+        is smooth in Foxglove's 3D panel; every state field is in ``/state`` at full rate)."""
         self.path = check_log_path(path)
         try:
             self._f = open(self.path, "wb")  # noqa: SIM115 - closed in finish()
@@ -71,6 +75,8 @@ class McapSink:
         self._tf_ch: int | None = None
         self._finished = False
         self.messages = 0
+        self._tf_period_ns = int(round(tf_period_s * 1e9))
+        self._next_tf_ns = 0
 
     def start(self, meta: dict[str, Any], mjcf_xml: str) -> None:
         from fistool import __version__
@@ -98,6 +104,10 @@ class McapSink:
         w.add_message(
             self._state_ch, ns, orjson.dumps(record, option=orjson.OPT_SERIALIZE_NUMPY), ns
         )
+        self.messages += 1
+        if ns < self._next_tf_ns:
+            return
+        self._next_tf_ns += self._tf_period_ns
         b = record["base"]
         p, q = b["pos"], b["quat"]
         tf = {
@@ -109,7 +119,7 @@ class McapSink:
         }
         assert self._tf_ch is not None
         w.add_message(self._tf_ch, ns, orjson.dumps(tf), ns)
-        self.messages += 2
+        self.messages += 1
 
     def flush(self) -> None:
         self._w.flush()

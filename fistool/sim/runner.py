@@ -139,6 +139,10 @@ class ScenarioRun:
             self.surface_of_geom[gid] = next(
                 s for s in self.surfaces if s.kind == "belt" and s.name == b.name
             )
+        self._world_list = self.world_geom.tolist()
+        self._foot_of_list = self.foot_of_geom.tolist()
+        self._f6 = np.zeros(6)
+        self._leg_names = self.robot.leg_names
         self._place_robot()
         self.controller = Controller(r, sc.controller, rate_hz=sc.rates.control_hz)
         self.pushes = PushSchedule(sc.pushes, 1.0 / sc.rates.control_hz)
@@ -197,27 +201,31 @@ class ScenarioRun:
         ncon = d.ncon
         if ncon == 0:
             return contact, force, surface, bad
-        f6 = np.zeros(6)
+        f6 = self._f6
         g1s = d.contact.geom1[:ncon].tolist()
         g2s = d.contact.geom2[:ncon].tolist()
-        world = self.world_geom
-        foot_of = self.foot_of_geom
+        world = self._world_list
+        foot_of = self._foot_of_list
+        frames = d.contact.frame
         for i in range(ncon):
             g1, g2 = g1s[i], g2s[i]
-            if world[g1] == world[g2]:
+            w1 = world[g1]
+            if w1 == world[g2]:
                 continue
-            wg, rg, sign = (g1, g2, 1.0) if world[g1] else (g2, g1, -1.0)
+            wg, rg, sign = (g1, g2, 1.0) if w1 else (g2, g1, -1.0)
             k = foot_of[rg]
             if k < 0:
                 bad = bad or mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, rg) or f"geom {rg}"
                 continue
             mujoco.mj_contactForce(m, d, i, f6)
-            frame = d.contact.frame[i].reshape(3, 3)
-            F = sign * (f6[:3] @ frame)  # contact frame -> world; the force on the robot geom
+            c0, c1, c2 = f6[:3].tolist()
+            fn, f1, f2 = c0 * sign, c1 * sign, c2 * sign
+            # Contact frame rows: normal, tangent 1, tangent 2 (world); the force on geom 2.
+            n0, n1, n2, a0, a1, a2, b0, b1, b2 = frames[i].tolist()
             fk = force[k]
-            fk[0] += F[0]
-            fk[1] += F[1]
-            fk[2] += F[2]
+            fk[0] += fn * n0 + f1 * a0 + f2 * b0
+            fk[1] += fn * n1 + f1 * a1 + f2 * b1
+            fk[2] += fn * n2 + f1 * a2 + f2 * b2
             contact[k] = True
             s = self.surface_of_geom.get(wg)
             surface[k] = s.name if s is not None else "ground"
@@ -400,7 +408,7 @@ class ScenarioRun:
         feet = {}
         fp = kin.foot_pos.tolist()
         hp = kin.hip_pos.tolist()
-        for k, name in enumerate(self.robot.leg_names):
+        for k, name in enumerate(self._leg_names):
             dx, dy, dz = fp[k][0] - hp[k][0], fp[k][1] - hp[k][1], fp[k][2] - hp[k][2]
             fx, fy, fz = force[k]
             feet[name] = {

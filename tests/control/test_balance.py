@@ -31,6 +31,10 @@ def setup():
     return robot, c
 
 
+def _leg_jacobians(kin):
+    return [kin.J_act[3 * i : 3 * i + 3, cols] for i, cols in enumerate(kin.leg_cols)]
+
+
 def _scipy_reference(qp: ForceQP, wrench, r, J, gravity, lo_t, hi_t, stance):
     """The same problem written from its definition and solved by SLSQP."""
     mg = qp.mg
@@ -90,9 +94,9 @@ def test_force_qp_matches_an_independent_solver(setup, stance, wrench):
     kin = c.kin
     wrench = np.array(wrench)
     r = kin.foot_pos - kin.com
-    f = c.qp.solve(wrench, r, kin.J, kin.gravity, c.tau_lo, c.tau_hi, list(stance))
+    f = c.qp.solve(wrench, r, kin.J_act, kin.gravity, c.tau_lo, c.tau_hi, tuple(stance))
     ref, ref_cost, cost = _scipy_reference(
-        c.qp, wrench, r, kin.J, kin.gravity, c.tau_lo, c.tau_hi, stance
+        c.qp, wrench, r, _leg_jacobians(kin), kin.gravity, c.tau_lo, c.tau_hi, stance
     )
     # Same optimum value; forces may differ along internal (squeezing) forces, which cost
     # almost nothing, so compare the wrench they produce.
@@ -114,7 +118,7 @@ def test_feasible_wrench_is_met_exactly_with_four_feet(setup):
     mg = robot.mass_kg * 9.81
     wrench = np.array([3.0, 2.0, mg, 0.4, -0.3, 0.2])
     r = kin.foot_pos - kin.com
-    f = c.qp.solve(wrench, r, kin.J, kin.gravity, c.tau_lo, c.tau_hi, [True] * 4)
+    f = c.qp.solve(wrench, r, kin.J_act, kin.gravity, c.tau_lo, c.tau_hi, (True,) * 4)
     got = np.concatenate([f.sum(0), np.cross(r, f).sum(0)])
     np.testing.assert_allclose(got, wrench, atol=0.05)
     mu = 0.6 * c.qp.gains.friction_margin
@@ -128,8 +132,8 @@ def test_torque_limits_bind(setup):
     lo, hi = c.tau_lo.copy() * 0.2, c.tau_hi.copy() * 0.2
     qp = ForceQP(robot.mass_kg, robot.mu, BalanceGains(), 0.2, kin.leg_cols, 0.5 * (hi - lo))
     wrench = np.array([0.0, 0.0, 2 * robot.mass_kg * 9.81, 0, 0, 0])
-    f = qp.solve(wrench, kin.foot_pos - kin.com, kin.J, kin.gravity, lo, hi, [True] * 4)
+    f = qp.solve(wrench, kin.foot_pos - kin.com, kin.J_act, kin.gravity, lo, hi, (True,) * 4)
     for i, cols in enumerate(kin.leg_cols):
-        tau = kin.gravity[cols] - kin.J[i].T @ f[i]
+        tau = kin.gravity[cols] - _leg_jacobians(kin)[i].T @ f[i]
         assert np.all(tau >= lo[cols] - 1e-3) and np.all(tau <= hi[cols] + 1e-3)
     assert f[:, 2].sum() < wrench[2] - 1.0  # could not meet it

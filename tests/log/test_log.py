@@ -29,7 +29,7 @@ def test_round_trip_holds_every_tick_provenance_and_model(logged):
     assert not log.unfinished
     state = log.messages["/state"]
     tf = log.messages["/tf"]
-    assert len(state) == len(tf) == 1250
+    assert len(state) == 1250 and len(tf) == 125  # /tf at 50 Hz
     t0, first = state[0]
     assert t0 == 0 and first["t"] == 0.0
     # log_time is simulated time.

@@ -1,0 +1,98 @@
+"""Closed-loop speed: a go1 trot with logging against raw ``mj_step`` of the same model.
+
+Both in one process: first raw ``mj_step`` of the very model the scenario compiles (same
+substeps, zero torques: the robot slumps, contacts and all), then the full loop (contacts,
+state, controller, disturbances, log record, MCAP writer). Prints simulated seconds per wall
+second of each, their ratio, and where the loop's time goes.
+Run: ``python benchmarks/bench_sim.py [SECONDS]`` (default 60).
+"""
+
+from __future__ import annotations
+
+import collections
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import mujoco
+
+
+def raw_throughput(seconds: float) -> float:
+    from fistool.sim.runner import ScenarioRun
+    from fistool.sim.scenario import load_scenario
+
+    sc, _, _ = load_scenario("trot", [f"duration_s={seconds}"])
+    run = ScenarioRun(sc)
+    m, d = run.m, run.d
+    n = int(seconds * sc.rates.control_hz)
+    t0 = time.perf_counter()
+    for _ in range(n):
+        mujoco.mj_step(m, d, run.nsub)
+    return seconds / (time.perf_counter() - t0)
+
+
+def closed_loop(seconds: float) -> tuple[float, dict[str, float], float]:
+    import fistool.sim.runner as runner
+    from fistool.control.balance import ForceQP
+    from fistool.control.controller import Controller
+    from fistool.control.kinematics import Kinematics
+    from fistool.log.record import run_and_log
+    from fistool.log.writer import McapSink
+
+    acc: collections.Counter[str] = collections.Counter()
+
+    def timed(obj: object, name: str, label: str) -> None:
+        f = getattr(obj, name)
+
+        def w(*a, **k):  # noqa: ANN002, ANN003, ANN202
+            t = time.perf_counter()
+            r = f(*a, **k)
+            acc[label] += time.perf_counter() - t
+            return r
+
+        setattr(obj, name, w)
+
+    timed(Controller, "step", "controller (total)")
+    timed(Kinematics, "update", "  kinematics (Pinocchio)")
+    timed(ForceQP, "solve", "  balance QP (DAQP + setup)")
+    timed(runner.ScenarioRun, "contacts", "contacts and forces")
+    timed(runner.ScenarioRun, "state", "state for the controller")
+    timed(runner.ScenarioRun, "_record", "log record")
+    timed(McapSink, "tick", "MCAP write")
+    timed(McapSink, "flush", "MCAP flush (compression)")
+    step = mujoco.mj_step
+
+    def mj_step(*a):  # noqa: ANN002, ANN202
+        t = time.perf_counter()
+        step(*a)
+        acc["mj_step"] += time.perf_counter() - t
+
+    runner.mujoco.mj_step = mj_step  # type: ignore[attr-defined]
+    with tempfile.TemporaryDirectory() as tmp:
+        r = run_and_log("trot", [f"duration_s={seconds}"], out=Path(tmp) / "b.mcap")
+        size = (Path(tmp) / "b.mcap").stat().st_size
+    runner.mujoco.mj_step = step  # type: ignore[attr-defined]
+    wall = r.summary.wall_s
+    shares = {k: v / wall for k, v in acc.items()}
+    top = sum(v for k, v in acc.items() if not k.startswith(" "))
+    shares["runner loop (rest)"] = (wall - top) / wall
+    return r.summary.realtime_factor, shares, size / 1e6
+
+
+def main() -> None:
+    seconds = float(sys.argv[1]) if len(sys.argv) > 1 else 60.0
+    raw = raw_throughput(seconds)
+    loop, shares, mb = closed_loop(seconds)
+    print(f"raw mj_step:  {raw:6.1f} simulated s per wall s (1 kHz physics)")
+    print(
+        f"closed loop:  {loop:6.1f} simulated s per wall s ({seconds:.0f} s go1 trot, 500 Hz control, MCAP log {mb:.0f} MB)"
+    )
+    print(f"ratio:        {loop / raw * 100:6.1f} % of raw mj_step throughput")
+    print("where the loop's time goes:")
+    for k, v in sorted(shares.items(), key=lambda kv: -kv[1] if not kv[0].startswith(" ") else 0):
+        print(f"  {k:32s} {v * 100:5.1f} %")
+
+
+if __name__ == "__main__":
+    main()
