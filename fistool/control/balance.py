@@ -40,7 +40,8 @@ class BalanceGains:
             hard; the reference follows the robot beyond it.
         kp_att, kd_att: 1/s^2 and 1/s on roll, pitch and yaw.
         friction_margin: fraction of the friction coefficient the QP may use (inner pyramid).
-        fz_min_frac: least normal force of a stance foot, fraction of the weight.
+        fz_min_frac: least normal force of a stance foot, fraction of the weight (keeps a newly
+            landed foot pressed down: at 1 % go1's front feet bounced off after touchdown).
         fz_max_frac: largest normal force of one foot, fraction of the weight.
         regularization: weight of ``||F||^2`` against the wrench error (normalised by m g).
     """
@@ -53,7 +54,7 @@ class BalanceGains:
     kp_att: float = 200.0
     kd_att: float = 30.0
     friction_margin: float = 0.8
-    fz_min_frac: float = 0.01
+    fz_min_frac: float = 0.05
     fz_max_frac: float = 2.0
     regularization: float = 1e-4
 

@@ -397,12 +397,13 @@ class ScenarioRun:
         v_over,
         terms,
     ) -> dict[str, Any]:  # noqa: ANN001, PLR0913
-        d = self.d
+        # Logged from the simulator (ground truth), not the controller's noisy estimate.
+        d, idx = self.d, self.idx
         kin = self.controller.kin
-        px, py, pz = s.base_pos.tolist()
-        qw, qx, qy, qz = s.base_quat.tolist()
+        px, py, pz = d.qpos[0:3].tolist()
+        qw, qx, qy, qz = d.qpos[3:7].tolist()
         vx, vy, vz = d.qvel[0:3].tolist()
-        wx, wy, wz = s.base_ang_vel.tolist()
+        wx, wy, wz = (R @ d.qvel[3:6]).tolist()
         yaw = math.atan2(R[1, 0], R[0, 0])
         c, sn = math.cos(yaw), math.sin(yaw)
         feet = {}
@@ -435,7 +436,11 @@ class ScenarioRun:
                 "v_over_surface": v_over,
                 "surface_vel_x": v_surf,
             },
-            "joint": {"q": s.q.tolist(), "qd": s.qd.tolist(), "tau": tau.tolist()},
+            "joint": {
+                "q": d.qpos[idx.qpos_adr].tolist(),
+                "qd": d.qvel[idx.dof_adr].tolist(),
+                "tau": tau.tolist(),
+            },
             "foot": feet,
             "cmd": {"vx": cmd.vx_mps, "vy": cmd.vy_mps, "yaw_rate": cmd.yaw_rate_rps},
             "belts": {b.name: v for b, v in zip(self.sc.world.belts, speeds, strict=True)},

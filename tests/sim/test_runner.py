@@ -136,3 +136,12 @@ def test_injury_restricts_the_simulated_joint_range():
         lo, hi = run.m.jnt_range[run.m.joint(jn).id]
         assert hi - lo <= 0.2 + 1e-9
         assert lo <= leg.q_standing[k] <= hi
+
+
+def test_baseline_walk_steps_every_leg_evenly():
+    summary, _ = _run(
+        "trot", ["duration_s=4", "command=[{t_s=0.5, vx_mps=0.3}]"], controller="baseline-walk"
+    )
+    assert not summary.fell
+    steps = summary.steps.values()
+    assert min(steps) >= 3 and max(steps) - min(steps) <= 1  # no bounces counted as steps
