@@ -187,5 +187,65 @@ def run_scenario_cmd(
     click.echo(format_run(result))
 
 
+@main.group()
+def analyze() -> None:
+    """Analyse run logs: gait, phase portraits, cost of transport, recovery."""
+
+
+def _warn_unfinished(warnings_list: list[str]) -> None:
+    for w in warnings_list:
+        click.echo(f"warning: {w}", err=True)
+
+
+@analyze.command("log")
+@click.argument("log", type=click.Path())
+@click.option("--out", type=click.Path(), default=None, help="Report folder [reports/LOG_STEM].")
+@click.option("--start", type=float, default=None, help="Analyse from this simulated time [s].")
+@click.option("--end", type=float, default=None, help="Analyse up to this simulated time [s].")
+@click.option("--no-figures", is_flag=True, help="Tables and summary.json only.")
+def analyze_log_cmd(
+    log: str, out: str | None, start: float | None, end: float | None, no_figures: bool
+) -> None:
+    """Write a report folder for LOG (index.html, report.md, figures, tables, summary.json)."""
+    from fistool.analysis.report import analyze_log, text_summary
+
+    an = analyze_log(log, out, start, end, figures=not no_figures)
+    _warn_unfinished(an.warnings)
+    click.echo(text_summary(an.summary))
+    click.echo(f"report     {Path(an.files[-1]).parent / 'index.html'}")
+
+
+@analyze.command("logs")
+@click.argument("logs", nargs=-1, required=True, type=click.Path())
+@click.option("--out", type=click.Path(), default="reports/comparison", show_default=True)
+def analyze_logs_cmd(logs: tuple[str, ...], out: str) -> None:
+    """Compare several LOGS side by side (utility vs baseline, thresholds, ...)."""
+    from fistool.analysis.compare import compare_logs
+
+    df, files = compare_logs(list(logs), out)
+    click.echo(df.to_string(index=False))
+    click.echo(f"report: {Path(out) / 'index.html'}")
+
+
+@main.command()
+@click.argument("suite")
+@click.option("--out", type=click.Path(), default=None, help="Report folder [reports/SUITE].")
+@click.option("--jobs", type=int, default=None, help="Parallel runs [number of cores].")
+def report(suite: str, out: str | None, jobs: int | None) -> None:
+    """Run SUITE (a suite name or TOML file), analyse every run, check its expectations.
+
+    Exits with code 1 when any expectation fails (2 for bad input).
+    """
+    from fistool.analysis.suite import format_suite, run_suite
+
+    def progress(k: int, n: int, name: str, ok: bool) -> None:
+        click.echo(f"[{k}/{n}] {name}: {'done' if ok else 'error'}", err=True)
+
+    res = run_suite(suite, out, jobs, progress)
+    click.echo(format_suite(res))
+    if not res.passed:
+        sys.exit(1)
+
+
 if __name__ == "__main__":
     main()

@@ -65,3 +65,7 @@ class LogFormatError(FistoolError):
         self.path = path
         self.reason = reason
         super().__init__(f"{path}: {reason}")
+
+
+class UnfinishedLogWarning(UserWarning):
+    """A log ends without MCAP's footer (a killed run): everything up to its last flush is read."""

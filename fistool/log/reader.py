@@ -6,8 +6,10 @@ crash or a kill gives everything up to its last complete chunk, and says it was 
 
 from __future__ import annotations
 
+import gc
 import json
 from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -67,7 +69,25 @@ def iter_records(path: Path) -> Iterator[Any]:
             return
 
 
+@contextmanager
+def no_gc() -> Iterator[None]:
+    """Pause the cyclic garbage collector: decoding a log creates millions of small objects and
+    nothing cyclic, and collections triggered by them doubled the decode time."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
+
+
 def read_log(path: str | Path, topics: tuple[str, ...] | None = None) -> LogData:
+    with no_gc():
+        return _read_log(path, topics)
+
+
+def _read_log(path: str | Path, topics: tuple[str, ...] | None = None) -> LogData:
     """Read a fistool log.
 
     Raises:
@@ -86,16 +106,16 @@ def read_log(path: str | Path, topics: tuple[str, ...] | None = None) -> LogData
     channels: dict[int, str] = {}
     ended = False
     ours = False
+    loads = orjson.loads
     for rec in iter_records(p):
-        if isinstance(rec, Header):
+        if type(rec) is Message:  # the common case first
+            topic = channels.get(rec.channel_id, "")
+            if topics is None or topic in topics:
+                out.messages.setdefault(topic, []).append((rec.log_time, loads(rec.data)))
+        elif isinstance(rec, Header):
             ours = rec.profile == PROFILE
         elif isinstance(rec, Channel):
             channels[rec.id] = rec.topic
-        elif isinstance(rec, Message):
-            topic = channels.get(rec.channel_id, "")
-            if topics is not None and topic not in topics:
-                continue
-            out.messages.setdefault(topic, []).append((rec.log_time, orjson.loads(rec.data)))
         elif isinstance(rec, Metadata):
             if rec.name == META_NAME:
                 out.meta = _decode_meta(rec.metadata)

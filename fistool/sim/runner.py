@@ -154,7 +154,8 @@ class ScenarioRun:
         self.notes = list(self.rs.notes)
 
     def _place_robot(self) -> None:
-        """Standing pose, lowered or raised so the lowest foot sphere touches its surface."""
+        """Standing pose, lowered or raised so the lowest foot sphere just touches its surface
+        (0.2 mm deep, so the feet are in contact from the first tick)."""
         m, d, idx, r = self.m, self.d, self.idx, self.robot
         d.qpos[:] = pin_to_qpos(r.q_standing, r, idx, m.nq)
         mujoco.mj_kinematics(m, d)
@@ -163,7 +164,7 @@ class ScenarioRun:
             x, y, z = d.geom_xpos[g]
             top = self.surfaces[surface_at(self.surfaces, x, y)].height_m
             gaps.append(z - m.geom_size[g][0] - top)
-        d.qpos[2] -= min(gaps) - 1e-4
+        d.qpos[2] -= min(gaps) + 2e-4
         mujoco.mj_forward(m, d)
 
     # One tick's state, as the robot's sensors would give it (plus optional noise).

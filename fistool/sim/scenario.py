@@ -257,9 +257,11 @@ def experiments_dirs() -> list[Path]:
 def find_scenario(name_or_file: str) -> Path:
     """The file of a scenario given by name (``trot``) or path."""
     p = Path(name_or_file)
-    if p.suffix == ".toml" or p.exists():
-        if not p.exists():
-            raise ScenarioError(str(p), "", "no such file")
+    if p.suffix == ".toml" or p.is_file():
+        if not p.is_file():
+            raise ScenarioError(
+                str(p), "", "no such file" if not p.exists() else "is a folder, not a TOML file"
+            )
         return p
     for d in experiments_dirs():
         c = d / f"{name_or_file}.toml"

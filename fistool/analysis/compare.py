@@ -1,0 +1,84 @@
+"""``fistool analyze logs``: several runs side by side (utility vs baseline, thresholds, ...)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from fistool.analysis import figures as fig
+from fistool.analysis.report import CSS, _fmt, _html_table, _md_table, analyze
+from fistool.errors import LogFormatError
+
+
+def compare_rows(summaries: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One row per (log, segment)."""
+    rows = []
+    for s in summaries:
+        for seg in s["segments"] or [{}]:
+            rows.append(
+                {
+                    "log": Path(s["log"]).name,
+                    "scenario": s["scenario"],
+                    "robot": s["robot"],
+                    "controller": s["controller"],
+                    "fell": s["fell"],
+                    "steps": sum(s["steps"].values()),
+                    "segment": seg.get("index"),
+                    "walking_mps": seg.get("walking_speed_mps"),
+                    "speed_mps": seg.get("speed_mps"),
+                    "gait": seg.get("gait"),
+                    "beats": seg.get("beats"),
+                    "cot_abs": (seg.get("cot") or {}).get("abs"),
+                    "recoveries": sum(1 for r in s["recoveries"] if r["recovered"]),
+                    "disturbances": len(s["recoveries"]),
+                }
+            )
+    return rows
+
+
+def compare_logs(paths: list[str | Path], out_dir: str | Path) -> tuple[pd.DataFrame, list[Path]]:
+    """Analyse each log and write a comparison (``comparison.csv``, ``report.md``, ``index.html``,
+    ``cot.png``)."""
+    if len(paths) < 1:
+        raise LogFormatError("analyze logs", "give at least one log")
+    summaries = [analyze(p).summary for p in paths]
+    rows = compare_rows(summaries)
+    df = pd.DataFrame(rows)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    files = [out / "comparison.csv"]
+    df.to_csv(files[0], index=False)
+    import matplotlib.pyplot as plt
+
+    f, ax = plt.subplots(figsize=(7, 4))
+    for name, g in df.dropna(subset=["cot_abs"]).groupby("log"):
+        ax.plot(g["speed_mps"], g["cot_abs"], "o-", label=str(name))
+        for _, r in g.iterrows():
+            ax.annotate(
+                str(r["gait"]),
+                (r["speed_mps"], r["cot_abs"]),
+                fontsize=7,
+                xytext=(3, 3),
+                textcoords="offset points",
+            )
+    ax.set_xlabel("speed over the surface [m/s]")
+    ax.set_ylabel("CoT (|work|)")
+    ax.legend(fontsize=7)
+    f.tight_layout()
+    files += fig.save(f, out, "cot")
+    table = [list(df.columns)] + [
+        [_fmt(v, 2) if isinstance(v, float) else str(v) for v in r]
+        for r in df.itertuples(index=False)
+    ]
+    (out / "report.md").write_text("# Comparison\n\n" + _md_table(table) + "\n\n![cot](cot.png)\n")
+    import base64
+
+    img = base64.b64encode((out / "cot.png").read_bytes()).decode()
+    (out / "index.html").write_text(
+        f"<!doctype html><html><head><meta charset='utf-8'><title>Comparison</title><style>{CSS}</style></head><body><h1>Comparison</h1>"
+        f"{_html_table(table)}<img src='data:image/png;base64,{img}'/></body></html>"
+    )
+    files += [out / "report.md", out / "index.html"]
+    return df, files

@@ -1,0 +1,143 @@
+"""Recovery from disturbances: pushes, and belt starts and stops.
+
+For each disturbance at ``t_d`` (a push's start; a change of a belt's speed), over the window
+``[t_d, t_d + window_s]``:
+
+- velocity error: horizontal base velocity over the world minus the commanded velocity (in
+  the world); its peak magnitude;
+- recovery time: from ``t_d`` to the start of the first ``hold_s`` during which the velocity
+  error stays under ``band_mps`` and roll and pitch under ``band_rad`` (``None``: not
+  recovered within the window);
+- steps taken (touchdowns) until recovered (or over the window);
+- peak roll and pitch, rad;
+- capture-point excursion: the largest distance of the capture point ``p + v sqrt(z/g)`` from
+  the centroid of the feet in contact, m;
+- fell: the run's fall happened in the window.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+GRAVITY = 9.81
+
+
+@dataclass(frozen=True)
+class RecoveryParams:
+    band_mps: float = 0.15
+    band_rad: float = 0.1
+    hold_s: float = 0.5
+    window_s: float = 5.0
+
+
+def disturbances(params: dict[str, Any], duration_s: float) -> list[dict[str, Any]]:
+    """Pushes and belt speed changes of a run, in time order."""
+    out = []
+    for p in params.get("pushes", []):
+        out.append(
+            {
+                "kind": "push",
+                "t_s": float(p["t_s"]),
+                "description": f"push {list(p['impulse_Ns'])} N s over {p['duration_s']} s ({p['frame']} frame)",
+            }
+        )
+    for b in params.get("world", {}).get("belts", []):
+        prev = 0.0
+        for pt in b.get("speed", []):
+            v = float(pt["speed_mps"])
+            if v != prev and float(pt["t_s"]) < duration_s:
+                kind = "belt start" if prev == 0 else ("belt stop" if v == 0 else "belt change")
+                out.append(
+                    {
+                        "kind": kind,
+                        "t_s": float(pt["t_s"]),
+                        "description": f"belt {b['name']}: {prev} -> {v} m/s",
+                    }
+                )
+            prev = v
+    return sorted(out, key=lambda d: d["t_s"])
+
+
+def velocity_error(state: pd.DataFrame) -> np.ndarray:
+    """``(N, 2)`` horizontal base velocity minus the command, world frame, m/s."""
+    yaw = state["base.rpy.yaw"].to_numpy(dtype=float)
+    c, s = np.cos(yaw), np.sin(yaw)
+    vx_c, vy_c = state["cmd.vx"].to_numpy(dtype=float), state["cmd.vy"].to_numpy(dtype=float)
+    ex = state["base.vel.x"].to_numpy(dtype=float) - (c * vx_c - s * vy_c)
+    ey = state["base.vel.y"].to_numpy(dtype=float) - (s * vx_c + c * vy_c)
+    return np.stack([ex, ey], axis=1)
+
+
+def recovery_metrics(
+    state: pd.DataFrame,
+    events: pd.DataFrame,
+    disturbance: dict[str, Any],
+    fall_time_s: float | None,
+    p: RecoveryParams | None = None,
+) -> dict[str, Any]:
+    """The metrics above for one disturbance."""
+    p = p or RecoveryParams()
+    t_all = state.index.to_numpy(dtype=float)
+    t0 = disturbance["t_s"]
+    sel = (t_all >= t0) & (t_all <= t0 + p.window_s)
+    t = t_all[sel]
+    out = dict(disturbance)
+    if len(t) < 2:
+        out.update(
+            peak_velocity_error_mps=None,
+            time_s=None,
+            recovered=False,
+            steps=0,
+            peak_roll_rad=None,
+            peak_pitch_rad=None,
+            capture_point_excursion_m=None,
+            fell=fall_time_s is not None and fall_time_s >= t0,
+        )
+        return out
+    st = state[sel]
+    err = np.linalg.norm(velocity_error(st), axis=1)
+    roll = st["base.rpy.roll"].to_numpy(dtype=float)
+    pitch = st["base.rpy.pitch"].to_numpy(dtype=float)
+    ok = (err < p.band_mps) & (np.abs(roll) < p.band_rad) & (np.abs(pitch) < p.band_rad)
+    dt = float(np.median(np.diff(t)))
+    need = max(int(round(p.hold_s / dt)), 1)
+    rec_time = None
+    run = 0
+    for i, good in enumerate(ok):
+        run = run + 1 if good else 0
+        if run >= need:
+            rec_time = float(t[i - need + 1] - t0)
+            break
+    t_end = t0 + (rec_time if rec_time is not None else p.window_s)
+    td = events.dropna(subset=["touchdown_s"])
+    steps = int(((td["touchdown_s"] > t0) & (td["touchdown_s"] <= t_end)).sum())
+    # Capture point against the centroid of the feet in contact.
+    z = st["base.pos.z"].to_numpy(dtype=float)
+    k = np.sqrt(np.maximum(z, 1e-3) / GRAVITY)
+    cp = np.stack(
+        [st["base.pos.x"] + st["base.vel.x"] * k, st["base.pos.y"] + st["base.vel.y"] * k], axis=1
+    )
+    legs = [c.split(".")[1] for c in st.columns if c.startswith("foot.") and c.endswith(".contact")]
+    cont = st[[f"foot.{l}.contact" for l in legs]].to_numpy(dtype=float)
+    fx = st[[f"foot.{l}.x" for l in legs]].to_numpy(dtype=float)
+    fy = st[[f"foot.{l}.y" for l in legs]].to_numpy(dtype=float)
+    n = cont.sum(axis=1)
+    has = n > 0
+    cx = np.where(has, (fx * cont).sum(axis=1) / np.maximum(n, 1), np.nan)
+    cy = np.where(has, (fy * cont).sum(axis=1) / np.maximum(n, 1), np.nan)
+    exc = np.hypot(cp[:, 0] - cx, cp[:, 1] - cy)
+    out.update(
+        peak_velocity_error_mps=float(err.max()),
+        time_s=rec_time,
+        recovered=rec_time is not None,
+        steps=steps,
+        peak_roll_rad=float(np.abs(roll).max()),
+        peak_pitch_rad=float(np.abs(pitch).max()),
+        capture_point_excursion_m=float(np.nanmax(exc)) if np.any(has) else None,
+        fell=fall_time_s is not None and t0 <= fall_time_s <= t0 + p.window_s,
+    )
+    return out

@@ -1,0 +1,332 @@
+"""``fistool report SUITE``: run a suite's scenarios in parallel, analyse each, check the
+expectations it declares, and write one report whose table marks each pass or fail.
+
+A suite is a TOML file with ``suite = "NAME"`` and ``[[runs]]`` tables::
+
+    suite = "smoke"
+    description = "fast checks for CI"
+
+    [[runs]]
+    name = "trot-go1"
+    scenario = "trot"
+    set = ["duration_s=4"]
+    expect = ["fell = false", "segments.1.gait = 'trot'", "steps.LF >= 4"]
+
+An expectation is ``PATH OP VALUE``: ``PATH`` a dotted path into the run's ``summary.json``
+(list items by index: ``segments.1.gait``, ``recoveries.0.time_s``), ``OP`` one of
+``= == != < <= > >=``, ``VALUE`` a TOML value (``false``, ``2.0``, ``'trot'``).
+"""
+
+from __future__ import annotations
+
+import json
+import operator
+import os
+import re
+import time
+import tomllib
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from fistool.errors import FistoolError, ScenarioError
+from fistool.sim.config import from_dict
+from fistool.sim.scenario import experiments_dirs, parse_value
+
+_EXPECT = re.compile(r"^\s*([A-Za-z0-9_.\-]+)\s*(==|=|!=|<=|>=|<|>)\s*(.+?)\s*$")
+_OPS: dict[str, Callable[[Any, Any], bool]] = {
+    "=": operator.eq,
+    "==": operator.eq,
+    "!=": operator.ne,
+    "<": operator.lt,
+    "<=": operator.le,
+    ">": operator.gt,
+    ">=": operator.ge,
+}
+
+
+@dataclass(frozen=True)
+class SuiteRun:
+    """One run of a suite: a scenario, its overrides and what its summary must show."""
+
+    name: str
+    scenario: str
+    robot: str | None = None
+    controller: str | None = None
+    seed: int | None = None
+    set: tuple[str, ...] = ()
+    expect: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class Suite:
+    suite: str
+    description: str = ""
+    runs: tuple[SuiteRun, ...] = ()
+
+
+@dataclass(frozen=True)
+class Expectation:
+    text: str
+    path: str
+    op: str
+    value: Any
+
+    def check(self, summary: dict[str, Any]) -> tuple[bool, str]:
+        """Whether ``summary`` meets it, and the value found (or why it could not be read)."""
+        cur: Any = summary
+        for part in self.path.split("."):
+            if isinstance(cur, list):
+                if not part.lstrip("-").isdigit() or not -len(cur) <= int(part) < len(cur):
+                    return False, f"no item {part} (the list has {len(cur)})"
+                cur = cur[int(part)]
+            elif isinstance(cur, dict):
+                if part not in cur:
+                    return False, f"no field {part!r} (fields: {', '.join(map(str, cur))})"
+                cur = cur[part]
+            else:
+                return False, f"{part!r}: not a table or list"
+        try:
+            ok = bool(_OPS[self.op](cur, self.value))
+        except TypeError:
+            return False, f"{cur!r} cannot be compared with {self.value!r}"
+        return ok, repr(cur)
+
+
+def parse_expectation(text: str, file: str, key: str) -> Expectation:
+    m = _EXPECT.match(text)
+    if not m:
+        raise ScenarioError(
+            file,
+            key,
+            f'expectation {text!r}: expected PATH OP VALUE, e.g. "fell = false" or "steps.LF <= 1"',
+        )
+    return Expectation(text, m.group(1), m.group(2), parse_value(m.group(3)))
+
+
+def find_suite(name_or_file: str) -> Path:
+    p = Path(name_or_file)
+    if p.suffix == ".toml" or p.is_file():
+        if not p.is_file():
+            raise ScenarioError(
+                str(p), "", "no such file" if not p.exists() else "is a folder, not a TOML file"
+            )
+        return p
+    for d in experiments_dirs():
+        c = d / f"{name_or_file}.toml"
+        if c.exists():
+            return c
+    raise ScenarioError(
+        name_or_file, "", "unknown suite; give a suite name in experiments/ or a .toml path"
+    )
+
+
+def load_suite(name_or_file: str) -> tuple[Suite, dict[str, list[Expectation]]]:
+    """Read and validate a suite, expectations included (before anything runs)."""
+    path = find_suite(name_or_file)
+    file = str(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except OSError as err:
+        raise ScenarioError(file, "", f"cannot read: {err.strerror}") from err
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(file, "", f"TOML syntax error: {err}") from err
+    if "suite" not in data:
+        raise ScenarioError(
+            file,
+            "suite",
+            'missing: a suite file starts with suite = "NAME" (a scenario runs with `fistool run scenario`)',
+        )
+    try:
+        suite = from_dict(Suite, data, file)
+    except ScenarioError as err:
+        if err.file:
+            raise
+        raise ScenarioError(file, err.key, err.expected) from err
+    if not suite.runs:
+        raise ScenarioError(file, "runs", "no [[runs]]; add at least one")
+    names = [r.name for r in suite.runs]
+    dup = {n for n in names if names.count(n) > 1}
+    if dup:
+        raise ScenarioError(
+            file, "runs.name", f"names must be unique; repeated: {', '.join(sorted(dup))}"
+        )
+    exps = {
+        r.name: [parse_expectation(e, file, f"runs.{i}.expect") for e in r.expect]
+        for i, r in enumerate(suite.runs)
+    }
+    # Scenario files and overrides are checked here too, so a typo fails before any run.
+    from fistool.sim.scenario import load_scenario
+
+    for i, r in enumerate(suite.runs):
+        try:
+            load_scenario(
+                r.scenario, list(r.set), robot=r.robot, controller=r.controller, seed=r.seed
+            )
+        except ScenarioError as err:
+            raise ScenarioError(file, f"runs.{i} ({r.name})", str(err)) from err
+    return suite, exps
+
+
+def _run_one(run: SuiteRun, out_dir: str) -> dict[str, Any]:
+    """Worker: run, log and analyse one suite entry; errors become a failed result."""
+    from fistool.analysis.report import analyze_log
+    from fistool.log.record import run_and_log
+
+    t0 = time.perf_counter()
+    log = Path(out_dir) / "runs" / f"{run.name}.mcap"
+    try:
+        lr = run_and_log(
+            run.scenario,
+            list(run.set),
+            robot=run.robot,
+            controller=run.controller,
+            seed=run.seed,
+            out=log,
+        )
+        an = analyze_log(lr.log_path, Path(out_dir) / "runs" / run.name)
+        return {
+            "name": run.name,
+            "summary": an.summary,
+            "error": None,
+            "wall_s": time.perf_counter() - t0,
+            "log": str(log),
+        }
+    except FistoolError as err:
+        return {
+            "name": run.name,
+            "summary": None,
+            "error": str(err),
+            "wall_s": time.perf_counter() - t0,
+            "log": str(log),
+        }
+
+
+@dataclass
+class SuiteResult:
+    suite: Suite
+    rows: list[dict[str, Any]] = field(default_factory=list)  # one per expectation (or error)
+    runs: list[dict[str, Any]] = field(default_factory=list)
+    out_dir: Path = Path()
+    wall_s: float = 0.0
+
+    @property
+    def passed(self) -> bool:
+        return all(r["pass"] for r in self.rows)
+
+
+def run_suite(
+    name_or_file: str,
+    out_dir: str | Path | None = None,
+    jobs: int | None = None,
+    progress: Callable[[int, int, str, bool], None] | None = None,
+) -> SuiteResult:
+    """Run every entry of a suite (in ``jobs`` processes), check expectations, write the report."""
+    suite, exps = load_suite(name_or_file)
+    out = Path(out_dir) if out_dir is not None else Path("reports") / suite.suite
+    try:
+        (out / "runs").mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise ScenarioError(
+            str(out), "--out", f"cannot create the report folder ({err.strerror})"
+        ) from err
+    jobs = max(1, jobs or os.cpu_count() or 1)
+    t0 = time.perf_counter()
+    results: dict[str, dict[str, Any]] = {}
+    if jobs == 1 or len(suite.runs) == 1:
+        for i, r in enumerate(suite.runs):
+            res = _run_one(r, str(out))
+            results[r.name] = res
+            if progress:
+                progress(i + 1, len(suite.runs), r.name, res["error"] is None)
+    else:
+        with ProcessPoolExecutor(max_workers=min(jobs, len(suite.runs))) as pool:
+            futs = {pool.submit(_run_one, r, str(out)): r.name for r in suite.runs}
+            for k, f in enumerate(as_completed(futs), start=1):
+                res = f.result()
+                results[futs[f]] = res
+                if progress:
+                    progress(k, len(suite.runs), futs[f], res["error"] is None)
+    result = SuiteResult(suite, out_dir=out, wall_s=time.perf_counter() - t0)
+    for r in suite.runs:
+        res = results[r.name]
+        result.runs.append(res)
+        if res["error"] is not None:
+            result.rows.append(
+                {"run": r.name, "expect": "(run)", "found": res["error"], "pass": False}
+            )
+            continue
+        for e in exps[r.name]:
+            ok, found = e.check(res["summary"])
+            result.rows.append({"run": r.name, "expect": e.text, "found": found, "pass": ok})
+    write_suite_report(result)
+    return result
+
+
+def write_suite_report(res: SuiteResult) -> None:
+    from fistool.analysis.report import CSS, _html_table, _md_table
+
+    out = res.out_dir
+    n_fail = sum(not r["pass"] for r in res.rows)
+    head = ["run", "expectation", "found", "result"]
+    table = [head] + [
+        [r["run"], r["expect"], r["found"], "pass" if r["pass"] else "FAIL"] for r in res.rows
+    ]
+    runs = [["run", "scenario", "robot", "controller", "fell", "steps", "wall [s]", "report"]]
+    for rr in res.runs:
+        s = rr["summary"] or {}
+        runs.append(
+            [
+                rr["name"],
+                str(s.get("scenario", "-")),
+                str(s.get("robot", "-")),
+                str(s.get("controller", "-")),
+                str(s.get("fell", "-")),
+                str(sum((s.get("steps") or {}).values())) if s else "-",
+                f"{rr['wall_s']:.1f}",
+                f"runs/{rr['name']}/index.html",
+            ]
+        )
+    verdict = "PASS" if n_fail == 0 else f"FAIL ({n_fail} of {len(res.rows)} expectations failed)"
+    title = f"Suite {res.suite.suite}: {verdict}"
+    (out / "results.json").write_text(
+        json.dumps(
+            {
+                "suite": res.suite.suite,
+                "passed": n_fail == 0,
+                "rows": res.rows,
+                "runs": [{k: v for k, v in r.items()} for r in res.runs],
+            },
+            indent=2,
+            default=str,
+        )
+    )
+    import csv
+
+    with open(out / "results.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerows(table)
+    (out / "report.md").write_text(
+        f"# {title}\n\n{res.suite.description}\n\n{_md_table(table)}\n\n## Runs\n\n{_md_table(runs)}\n\nRan in {res.wall_s:.1f} s.\n"
+    )
+    classes = {i: ("pass" if r["pass"] else "fail") for i, r in enumerate(res.rows)}
+    (out / "index.html").write_text(
+        f"<!doctype html><html><head><meta charset='utf-8'><title>{title}</title><style>{CSS}</style></head><body>"
+        f"<h1>{title}</h1><p>{res.suite.description}</p>{_html_table(table, classes)}<h2>Runs</h2>{_html_table(runs)}"
+        f"<p>Ran in {res.wall_s:.1f} s. Each run's own report: runs/NAME/index.html.</p></body></html>"
+    )
+
+
+def format_suite(res: SuiteResult) -> str:
+    lines = []
+    for r in res.rows:
+        lines.append(
+            f"{'pass' if r['pass'] else 'FAIL'}  {r['run']}: {r['expect']}  (found {r['found']})"
+        )
+    n_fail = sum(not r["pass"] for r in res.rows)
+    lines.append(
+        f"{len(res.rows) - n_fail}/{len(res.rows)} expectations passed in {res.wall_s:.1f} s; report: {res.out_dir / 'index.html'}"
+    )
+    return "\n".join(lines)

@@ -1,0 +1,126 @@
+"""Logs as pandas DataFrames: one per channel, one row per message, columns by field path.
+
+Nested fields become dotted column names (``base.pos.x``, ``foot.LF.x_hip``), list items their
+index (``joint.q.3``); the index is simulated time in seconds. Flattening uses a function
+generated from the first message's shape (one call per message instead of a recursive walk), so
+a 60 s, 500 Hz log reads in about a second.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from fistool.errors import UnfinishedLogWarning
+from fistool.log.reader import LogData, no_gc, read_log
+
+
+@dataclass
+class LogFrames:
+    """A log's channels as DataFrames, with its metadata.
+
+    Attributes:
+        frames: per topic, a DataFrame indexed by time (s), columns by field path.
+        meta, summary, mjcf, unfinished: as in :class:`fistool.log.reader.LogData`.
+    """
+
+    path: str
+    frames: dict[str, pd.DataFrame]
+    meta: dict[str, Any] = field(default_factory=dict)
+    summary: dict[str, Any] | None = None
+    mjcf: str | None = None
+    unfinished: bool = False
+
+    @property
+    def state(self) -> pd.DataFrame:
+        """The ``/state`` channel (one row per control tick)."""
+        return self.frames.get("/state", pd.DataFrame())
+
+
+def field_paths(msg: Any, prefix: str = "") -> list[tuple[str, str]]:
+    """``(column name, Python accessor)`` for every leaf of a message."""
+    out: list[tuple[str, str]] = []
+    if isinstance(msg, dict):
+        for k, v in msg.items():
+            name = f"{prefix}.{k}" if prefix else str(k)
+            out += [(n, f"[{k!r}]{a}") for n, a in field_paths(v, name)]
+    elif isinstance(msg, list):
+        for i, v in enumerate(msg):
+            name = f"{prefix}.{i}" if prefix else str(i)
+            out += [(n, f"[{i}]{a}") for n, a in field_paths(v, name)]
+    else:
+        out.append((prefix, ""))
+    return out
+
+
+def _flattener(first: Any) -> tuple[list[str], Any, list[str], Any]:
+    """Generated accessors for the numeric leaves and for the others (strings)."""
+    paths = field_paths(first)
+    num = [(n, a) for n, a in paths if _leaf(first, a).__class__ in (int, float, bool)]
+    other = [(n, a) for n, a in paths if _leaf(first, a).__class__ not in (int, float, bool)]
+
+    def make(ps: list[tuple[str, str]]) -> Any:
+        body = ", ".join(f"m{a}" for _, a in ps)
+        return eval(f"lambda m: ({body},)")  # noqa: S307 - accessors built from our own keys
+
+    return [n for n, _ in num], make(num), [n for n, _ in other], make(other)
+
+
+def _leaf(msg: Any, accessor: str) -> Any:
+    return eval(f"m{accessor}", {"m": msg})  # noqa: S307
+
+
+def to_frame(messages: list[tuple[int, Any]]) -> pd.DataFrame:
+    """One channel's ``(log_time_ns, message)`` list as a DataFrame indexed by time in s."""
+    if not messages:
+        return pd.DataFrame()
+    num_names, num_fn, other_names, other_fn = _flattener(messages[0][1])
+    times = np.fromiter((t for t, _ in messages), dtype=np.int64, count=len(messages))
+    try:
+        nums = np.array([num_fn(m) for _, m in messages], dtype=float)
+        others = [other_fn(m) for _, m in messages] if other_names else []
+    except (KeyError, IndexError, TypeError):
+        # Messages of different shapes (e.g. a controller that logs more later): slow path.
+        df = pd.json_normalize([m for _, m in messages], sep=".")
+        df.index = pd.Index(times / 1e9, name="t")
+        return df
+    df = pd.DataFrame(nums, columns=num_names)
+    if other_names:
+        odf = pd.DataFrame.from_records(others, columns=other_names)
+        df = pd.concat([df, odf], axis=1)[[*num_names, *other_names]]
+    df.index = pd.Index(times / 1e9, name="t")
+    return df
+
+
+def load_frames(
+    path: str | Path, start_s: float | None = None, end_s: float | None = None
+) -> LogFrames:
+    """Read a log into DataFrames, optionally only ``start_s <= t <= end_s``.
+
+    Warns with :class:`UnfinishedLogWarning` when the log was not finished.
+
+    Raises:
+        LogFormatError: not a file, not MCAP, not a fistool log.
+    """
+    data: LogData = read_log(path)
+    if data.unfinished:
+        warnings.warn(
+            f"{path}: the log is unfinished (the run was killed or is still going); "
+            "read up to its last flush",
+            UnfinishedLogWarning,
+            stacklevel=2,
+        )
+    frames = {}
+    lo = -np.inf if start_s is None else start_s * 1e9
+    hi = np.inf if end_s is None else end_s * 1e9
+    for topic, msgs in data.messages.items():
+        if start_s is not None or end_s is not None:
+            msgs = [(t, m) for t, m in msgs if lo <= t <= hi]
+        with no_gc():
+            frames[topic] = to_frame(msgs)
+    return LogFrames(str(path), frames, data.meta, data.summary, data.mjcf, data.unfinished)
