@@ -3,7 +3,9 @@
 - **Stride**: from one touchdown of the reference leg (the left hind, ``LH``) to its next.
 - **Duty factor** of a leg in a stride: its stance time within the stride over the stride time.
 - **Limb phase** of a leg: the delay of its touchdown after the reference leg's, as a fraction
-  of the stride, in [0, 1) (Hildebrand 1965); the first touchdown in the stride is used.
+  of the stride, in [0, 1) (Hildebrand 1965); the first touchdown in the stride is used, the
+  stride being shifted back by half the beat tolerance for the other legs (a leg landing a hair
+  before the reference leg has phase 0.99, not a missing step).
 - **Footfall order**: legs sorted by limb phase.
 - **Beats**: touchdowns whose limb phases lie within ``beat_tol`` of each other (circularly)
   count as one beat; beats per stride is the number of such groups.
@@ -121,10 +123,13 @@ def strides(events: pd.DataFrame, legs: list[str], p: GaitParams | None = None) 
         T = b - a
         row: dict[str, object] = {"start_s": a, "end_s": b, "period_s": T}
         phases, counts = {}, {}
+        # Other legs' touchdowns are taken from the stride shifted back by half the beat
+        # tolerance, so a leg landing just before the reference leg counts in this stride.
+        lead = 0.5 * p.beat_tol * T
         for leg in legs:
-            inside = td[leg][(td[leg] >= a - 1e-9) & (td[leg] < b - 1e-9)]
+            inside = td[leg][(td[leg] >= a - lead - 1e-9) & (td[leg] < b - lead - 1e-9)]
             counts[leg] = len(inside)
-            phases[leg] = float((inside[0] - a) / T) if len(inside) else np.nan
+            phases[leg] = float(((inside[0] - a) / T) % 1.0) if len(inside) else np.nan
             iv = stance[leg]
             lo = np.where(np.isnan(iv[:, 0]), -np.inf, iv[:, 0])
             hi = np.where(np.isnan(iv[:, 1]), np.inf, iv[:, 1])

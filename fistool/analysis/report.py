@@ -73,7 +73,7 @@ def analyze(
     caught: list[str] = []
     with warnings.catch_warnings(record=True) as w:
         warnings.simplefilter("always", UnfinishedLogWarning)
-        frames = load_frames(path, start_s, end_s)
+        frames = load_frames(path, start_s, end_s, topics=("/state",))
     caught += [str(x.message) for x in w]
     state = frames.state
     if state.empty:

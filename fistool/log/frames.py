@@ -98,16 +98,19 @@ def to_frame(messages: list[tuple[int, Any]]) -> pd.DataFrame:
 
 
 def load_frames(
-    path: str | Path, start_s: float | None = None, end_s: float | None = None
+    path: str | Path,
+    start_s: float | None = None,
+    end_s: float | None = None,
+    topics: tuple[str, ...] | None = None,
 ) -> LogFrames:
-    """Read a log into DataFrames, optionally only ``start_s <= t <= end_s``.
+    """Read a log into DataFrames, optionally only ``start_s <= t <= end_s`` and ``topics``.
 
     Warns with :class:`UnfinishedLogWarning` when the log was not finished.
 
     Raises:
         LogFormatError: not a file, not MCAP, not a fistool log.
     """
-    data: LogData = read_log(path)
+    data: LogData = read_log(path, topics)
     if data.unfinished:
         warnings.warn(
             f"{path}: the log is unfinished (the run was killed or is still going); "

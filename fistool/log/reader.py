@@ -79,20 +79,21 @@ def no_gc() -> Iterator[None]:
         yield
     finally:
         if was:
+            gc.freeze()  # what was decoded holds no cycles: keep it out of later collections
             gc.enable()
 
 
 def read_log(path: str | Path, topics: tuple[str, ...] | None = None) -> LogData:
+    """Read a fistool log (``topics``: only these channels' messages).
+
+    Raises:
+        LogFormatError: missing file, not MCAP, or an MCAP file fistool did not write.
+    """
     with no_gc():
         return _read_log(path, topics)
 
 
 def _read_log(path: str | Path, topics: tuple[str, ...] | None = None) -> LogData:
-    """Read a fistool log.
-
-    Raises:
-        LogFormatError: missing file, not MCAP, or an MCAP file fistool did not write.
-    """
     p = Path(path)
     if not p.exists():
         raise LogFormatError(str(p), "no such file")
@@ -100,8 +101,51 @@ def _read_log(path: str | Path, topics: tuple[str, ...] | None = None) -> LogDat
         raise LogFormatError(str(p), "is a folder; give an .mcap log file")
     with open(p, "rb") as f:
         magic = f.read(len(MCAP_MAGIC))
+        f.seek(0, 2)
+        size = f.tell()
+        f.seek(max(size - len(MCAP_MAGIC), 0))
+        finished = f.read(len(MCAP_MAGIC)) == MCAP_MAGIC and size > 2 * len(MCAP_MAGIC)
     if magic != MCAP_MAGIC:
         raise LogFormatError(str(p), "not an MCAP file (no MCAP magic at its start)")
+    if finished:
+        try:
+            return _read_indexed(p, topics)
+        except (McapError, ValueError, KeyError, OSError):
+            pass  # damaged summary section: read it as a stream
+    return _read_stream(p, topics)
+
+
+def _read_indexed(p: Path, topics: tuple[str, ...] | None) -> LogData:
+    """A finished file through its index (twice as fast as parsing every record)."""
+    from mcap.reader import make_reader
+
+    out = LogData(str(p))
+    loads = orjson.loads
+    with open(p, "rb") as f:
+        reader = make_reader(f)
+        if reader.get_header().profile != PROFILE:
+            raise LogFormatError(
+                str(p), "an MCAP file, but not a fistool log (its profile is not 'fistool')"
+            )
+        for md in reader.iter_metadata():
+            if md.name == META_NAME:
+                out.meta = _decode_meta(md.metadata)
+            elif md.name == SUMMARY_NAME:
+                out.summary = _decode_meta(md.metadata).get("summary")
+        for att in reader.iter_attachments():
+            if att.name == MJCF_ATTACHMENT:
+                out.mjcf = att.data.decode()
+        for _, ch, msg in reader.iter_messages(
+            topics=list(topics) if topics else None, log_time_order=False
+        ):
+            out.messages.setdefault(ch.topic, []).append((msg.log_time, loads(msg.data)))
+    for v in out.messages.values():
+        v.sort(key=lambda tm: tm[0])
+    return out
+
+
+def _read_stream(p: Path, topics: tuple[str, ...] | None) -> LogData:
+    """Any file, finished or not, record by record."""
     out = LogData(str(p))
     channels: dict[int, str] = {}
     ended = False
