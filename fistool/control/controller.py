@@ -30,11 +30,12 @@ from fistool.control.gait import (
 from fistool.control.kinematics import Kinematics
 from fistool.control.state import STANCE, SWING, Command, RobotState, yaw_of
 from fistool.control.swing import swing_reference
+from fistool.control.utility import UtilityParams, UtilityScheduler
 from fistool.errors import ParameterError
 from fistool.robot.model import RobotModel
 
 FloatArray = NDArray[np.float64]
-CONTROLLERS = ("stand", "baseline-trot", "baseline-walk")
+CONTROLLERS = ("stand", "baseline-trot", "baseline-walk", "utility")
 
 
 @dataclass(frozen=True)
@@ -42,7 +43,7 @@ class ControllerParams:
     """Controller settings; defaults suit the bundled quadrupeds.
 
     Attributes:
-        kind: ``"stand" | "baseline-trot" | "baseline-walk"`` (``"utility"`` in the FIS issue).
+        kind: ``"stand" | "baseline-trot" | "baseline-walk" | "utility"``.
         swing_time_s: nominal swing duration.
         stance_time_s: nominal stance duration of the clocked gaits (default 0.3 s trot,
             0.75 s walk).
@@ -51,9 +52,12 @@ class ControllerParams:
         max_step_frac: largest touchdown distance from the hip, fraction of the hip height.
         start_delay_s: stand still this long before the first step.
         swing_kp_per_kg: Cartesian swing stiffness per kg of robot mass, N/m/kg.
+        early_contact_phase: foot contact ends a swing only after this fraction of it (earlier
+            contacts are the foot still leaving a moving belt, or scuffing).
         swing_damping_ratio: swing damping, relative to critical for a leg's own mass.
         surface_filter_hz: cut-off of the low-pass filter on the surface-velocity estimate.
         balance: stance PD gains and QP limits.
+        utility: the leg-utility scheduler's parameters (``kind = "utility"``).
     """
 
     kind: str = "baseline-trot"
@@ -64,9 +68,11 @@ class ControllerParams:
     max_step_frac: float = 0.6
     start_delay_s: float = 0.3
     swing_kp_per_kg: float = 40.0
+    early_contact_phase: float = 0.6
     swing_damping_ratio: float = 0.7
     surface_filter_hz: float = 5.0
     balance: BalanceGains = field(default_factory=BalanceGains)
+    utility: UtilityParams = field(default_factory=UtilityParams)
 
     def __post_init__(self) -> None:
         if self.kind not in CONTROLLERS:
@@ -87,6 +93,13 @@ def make_scheduler(robot: RobotModel, p: ControllerParams) -> tuple[GaitSchedule
     max_step = p.max_step_frac * robot.hip_height_m
     if p.kind == "stand":
         return StandScheduler(), p.stance_time_s or 0.3
+    if p.kind == "utility":
+        from fistool.fis.tables import FISParams, precompute
+
+        tables = precompute(
+            robot, FISParams(n_nodes=p.utility.fis_nodes, hip_height_m=robot.hip_height_m)
+        )
+        return UtilityScheduler(robot, tables, p.utility, p.swing_time_s), p.stance_time_s or 0.3
     if p.kind == "baseline-trot":
         st = p.stance_time_s or 0.3
         offs = TROT_OFFSETS
@@ -210,13 +223,23 @@ class Controller:
         for k, st in enumerate(self.legs):
             if st.mode == SWING:
                 phase = (t - st.since_s) / T
-                if (contact[k] and phase > 0.5) or phase > 1.5:
+                if (contact[k] and phase > self.p.early_contact_phase) or phase > 1.5:
                     st.mode, st.since_s, st.steps = STANCE, t, st.steps + 1
         for k in self.scheduler.liftoffs(ctx):
             st = self.legs[k]
             if st.mode == STANCE:
                 st.mode, st.since_s = SWING, t
                 st.liftoff_pos = kin.foot_pos[k].copy()
+                st.plant = False
+        plants = getattr(self.scheduler, "plants", None)
+        if plants is not None:
+            for k in plants(ctx):
+                st = self.legs[k]
+                if st.mode == SWING and not st.plant:
+                    # Plant now: straight down from where the foot is (swing's reaching phase).
+                    st.plant = True
+                    st.since_s = min(st.since_s, t - T)
+                    st.target = np.array([*kin.foot_pos[k, :2], st.liftoff_pos[2]])
 
         stance_mask = tuple(st.mode == STANCE for st in self.legs)
         wrench = self._body_wrench(s, v_cmd, cmd, stance_mask)
@@ -241,7 +264,8 @@ class Controller:
         for k, st in enumerate(self.legs):
             if st.mode == STANCE:
                 continue
-            st.target = self.scheduler.touchdown_target(ctx, k)
+            if not st.plant:
+                st.target = self.scheduler.touchdown_target(ctx, k)
             phase = (t - st.since_s) / T
             p_ref, v_ref = swing_reference(
                 st.liftoff_pos.tolist(), st.target.tolist(), phase, self.step_height, T
@@ -323,6 +347,9 @@ class Controller:
                 "target": st.target.tolist(),
                 "force_cmd": f[k],
             }
+        gait = dict(self.scheduler.terms())
+        for name, extra in gait.pop("legs", {}).items():  # per-leg decisions join each leg
+            legs[name].update(extra)
         return {
             "scheduler": self.scheduler.name,
             "legs": legs,
@@ -331,5 +358,5 @@ class Controller:
             "qp_iterations": self.qp.last_iterations,
             "qp_solved": int(self.qp.solved),
             "qp_failures": self.qp.failures,
-            **{f"gait_{k}": v for k, v in self.scheduler.terms().items()},
+            "gait": gait,
         }

@@ -30,6 +30,7 @@ class LegStatus:
         liftoff_pos: ``(3,)`` foot position at the last lift-off, world, m.
         target: ``(3,)`` current touchdown target, world, m.
         steps: completed swings.
+        plant: the swing was cut short (workspace rule): land straight down.
     """
 
     mode: str = STANCE
@@ -37,6 +38,7 @@ class LegStatus:
     liftoff_pos: FloatArray = field(default_factory=lambda: np.zeros(3))
     target: FloatArray = field(default_factory=lambda: np.zeros(3))
     steps: int = 0
+    plant: bool = False
 
 
 @dataclass

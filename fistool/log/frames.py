@@ -61,8 +61,9 @@ def field_paths(msg: Any, prefix: str = "") -> list[tuple[str, str]]:
 def _flattener(first: Any) -> tuple[list[str], Any, list[str], Any]:
     """Generated accessors for the numeric leaves and for the others (strings)."""
     paths = field_paths(first)
-    num = [(n, a) for n, a in paths if _leaf(first, a).__class__ in (int, float, bool)]
-    other = [(n, a) for n, a in paths if _leaf(first, a).__class__ not in (int, float, bool)]
+    numeric = (int, float, bool, type(None))  # null is a NaN number (orjson writes NaN as null)
+    num = [(n, a) for n, a in paths if _leaf(first, a).__class__ in numeric]
+    other = [(n, a) for n, a in paths if _leaf(first, a).__class__ not in numeric]
 
     def make(ps: list[tuple[str, str]]) -> Any:
         body = ", ".join(f"m{a}" for _, a in ps)

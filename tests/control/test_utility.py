@@ -1,0 +1,186 @@
+"""The utility scheduler's decision layers on hand-built situations (no simulator)."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from fistool.control.gait import GaitContext, LegStatus
+from fistool.control.state import STANCE, SWING, Command, RobotState
+from fistool.control.utility import (
+    RULE_MARGINAL_HIGH,
+    RULE_NEIGHBOUR,
+    RULE_UTILITY_HIGH,
+    UtilityParams,
+    UtilityScheduler,
+)
+from fistool.errors import ParameterError
+from fistool.fis import FISParams, precompute
+from fistool.fis.sets import BACKWARD, FORWARD
+from fistool.robot import load_robot
+
+
+@pytest.fixture(scope="module")
+def go1():
+    robot = load_robot("go1")
+    tables = precompute(robot, FISParams(n_nodes=30, hip_height_m=robot.hip_height_m))
+    return robot, tables
+
+
+def _ctx(robot, foot_x, modes=None, v=(0.3, 0.0), t=1.0, since=None, surface=(0.0, 0.0)):
+    """Feet at ``foot_x`` (relative to hips, m) under a level base at the origin."""
+    hips = np.array([leg.hip_base for leg in robot.legs])
+    feet = hips.copy()
+    feet[:, 0] += foot_x
+    feet[:, 1] += [leg.foot_offset_y for leg in robot.legs]
+    feet[:, 2] = 0.0
+    kin = SimpleNamespace(
+        R_list=np.eye(3).tolist(), R=np.eye(3), foot_pos=feet, hip_pos=hips, robot=robot
+    )
+    state = RobotState(
+        t,
+        np.zeros(3),
+        np.array([1.0, 0, 0, 0]),
+        np.array([v[0], v[1], 0.0]),
+        np.zeros(3),
+        np.zeros(12),
+        np.zeros(12),
+        np.ones(4, bool),
+    )
+    modes = modes or [STANCE] * 4
+    since = since or [0.0] * 4
+    legs = [
+        LegStatus(mode=m, since_s=s, liftoff_pos=feet[k].copy())
+        for k, (m, s) in enumerate(zip(modes, since, strict=True))
+    ]
+    return GaitContext(
+        state,
+        kin,
+        Command(),
+        legs,
+        np.zeros(3),
+        np.array([*surface, 0.0]),
+        0.25,
+        0.3,
+        robot.hip_height_m,
+    )
+
+
+def _settle(sched, ctx_fn, n=200):
+    """Run the speed filter to steady state on a fixed situation."""
+    out = []
+    for i in range(n):
+        ctx = ctx_fn(i * 0.002)
+        out = sched.liftoffs(ctx)
+    return out, ctx
+
+
+def test_standing_still_never_steps(go1):
+    robot, tables = go1
+    s = UtilityScheduler(robot, tables, UtilityParams(), 0.25)
+    out, _ = _settle(s, lambda t: _ctx(robot, np.zeros(4), v=(0.0, 0.0), t=t))
+    assert out == [] and all(u == pytest.approx(1.0) for u in s.U)
+
+
+def test_low_utility_lifts_a_diagonal_pair_never_neighbours(go1):
+    robot, tables = go1
+    s = UtilityScheduler(robot, tables, UtilityParams(), 0.25)
+    td = s.td_nominal[FORWARD][0]
+    s._since = [0.0] * 4  # touchdowns already seen at the nominal position
+    s.td_x = [td] * 4
+    out, ctx = _settle(s, lambda t: _ctx(robot, np.full(4, -0.12), t=t))
+    assert all(u < 0.15 for u in s.U)
+    lifted = {robot.leg_names[k] for k in out}
+    assert lifted in ({"LF", "RH"}, {"RF", "LH"})  # two legs, not neighbours
+    blocked = [k for k in range(4) if k not in out]
+    assert all(s.rule[k] == RULE_NEIGHBOUR for k in blocked)
+
+
+def test_high_utility_and_marginal_utility_keep_legs_in_stance(go1):
+    robot, tables = go1
+    s = UtilityScheduler(robot, tables, UtilityParams(marginal_utility_threshold=0.7), 0.25)
+    td = s.td_nominal[FORWARD][0]
+    s._since = [0.0] * 4
+    s.td_x = [td] * 4
+    _settle(s, lambda t: _ctx(robot, np.full(4, 0.1), t=t))
+    assert all(r == RULE_UTILITY_HIGH for r in s.rule)
+    # Two diagonal legs in stance, both spent: each is still needed (U* ~ 0.75 > 0.7).
+    modes = [STANCE, SWING, SWING, STANCE]
+    out, _ = _settle(s, lambda t: _ctx(robot, np.full(4, -0.12), modes=modes, t=t))
+    assert out == [] and s.rule[0] == RULE_MARGINAL_HIGH and s.Us[0] > 0.7
+
+
+def test_workspace_limit_plants_neighbours_past_mid_swing(go1):
+    robot, tables = go1
+    s = UtilityScheduler(robot, tables, UtilityParams(), 0.25)
+    s._since = [0.0] * 4
+    s.td_x = [0.1] * 4
+    x = np.array([s.x_min[0] + 0.005, 0.0, 0.0, 0.0])  # LF at its rear limit
+    modes = [STANCE, SWING, SWING, STANCE]  # its neighbour RF swings (LH too)
+    since = [0.0, 0.85, 0.95, 0.0]  # RF is at phase 0.6 at t = 1.0, LH at 0.2
+    out, ctx = _settle(s, lambda t: _ctx(robot, x, modes=modes, t=1.0, since=since), n=5)
+    assert s.plants(ctx) == [1]  # RF plants; LH, which just lifted, finishes its swing
+    assert 0 not in out
+
+
+def test_touchdown_follows_the_ratio_and_the_direction(go1):
+    robot, tables = go1
+    s = UtilityScheduler(robot, tables, UtilityParams(recovery=False), 0.25)
+    _settle(s, lambda t: _ctx(robot, np.zeros(4), v=(0.4, 0.0), t=t))
+    ctx = _ctx(
+        robot,
+        np.zeros(4),
+        v=(0.4, 0.0),
+        modes=[SWING, STANCE, STANCE, SWING],
+        since=[1.0] * 4,
+        t=1.25,
+    )
+    tgt = s.touchdown_target(ctx, 0)
+    hip = ctx.kin.hip_pos[0]
+    assert tgt[0] - hip[0] == pytest.approx(s.td_nominal[FORWARD][0], abs=1e-9)
+    assert s.td_nominal[FORWARD][0] > 0 > s.td_nominal[BACKWARD][0]
+    # Moving backward over the feet: the backward-movement FIS places the foot behind.
+    s2 = UtilityScheduler(robot, tables, UtilityParams(recovery=False), 0.25)
+    _settle(s2, lambda t: _ctx(robot, np.zeros(4), v=(-0.4, 0.0), t=t))
+    assert s2.direction == BACKWARD
+    ctxb = _ctx(
+        robot,
+        np.zeros(4),
+        v=(-0.4, 0.0),
+        modes=[SWING, STANCE, STANCE, SWING],
+        since=[1.0] * 4,
+        t=1.25,
+    )
+    assert s2.touchdown_target(ctxb, 0)[0] - hip[0] < 0
+
+
+def test_push_recovery_moves_the_foot_to_make_the_impulse_feasible(go1):
+    robot, tables = go1
+    s = UtilityScheduler(robot, tables, UtilityParams(), 0.25)
+    _settle(s, lambda t: _ctx(robot, np.zeros(4), v=(0.3, 0.0), t=t))
+    s.td_x = [0.1] * 4
+    modes = [SWING, STANCE, STANCE, SWING]
+    calm = _ctx(
+        robot, np.array([0.0, 0.05, 0.05, 0.0]), v=(0.3, 0.0), modes=modes, since=[1.0] * 4, t=1.1
+    )
+    s.touchdown_target(calm, 0)
+    assert s._rec[0]["feasible"] == 1 and s._rec[0]["touchdown_x_m"] == pytest.approx(
+        s._rec[0]["nominal_x_m"]
+    )
+    # A hard forward shove: braking impulse m * 2 m/s must come from the stance legs and the new foot.
+    shoved = _ctx(
+        robot, np.array([0.0, 0.05, 0.05, 0.0]), v=(2.3, 0.0), modes=modes, since=[1.0] * 4, t=1.1
+    )
+    s.touchdown_target(shoved, 0)
+    rec = s._rec[0]
+    assert rec["impulse_x_Ns"] == pytest.approx(-robot.mass_kg * 2.3, rel=1e-6)
+    assert rec["touchdown_x_m"] != pytest.approx(rec["nominal_x_m"]) or not rec["feasible"]
+
+
+def test_bad_thresholds_are_named():
+    with pytest.raises(ParameterError, match="marginal_utility_threshold"):
+        UtilityParams(marginal_utility_threshold=1.5)
+    with pytest.raises(ParameterError, match="touchdown_ratio"):
+        UtilityParams(touchdown_ratio=0.0)
