@@ -63,7 +63,9 @@ class UtilityParams:
     Attributes:
         utility_threshold: ``U_bar`` (layer 1).
         marginal_utility_threshold: ``U*_bar`` (layer 2), 0.6-0.8 in the paper.
-        touchdown_ratio: braking/propelling FIS ratio at touchdown (0.9 in the paper).
+        touchdown_ratio: braking/propelling FIS ratio at touchdown (0.9 in the paper; 0.5 here:
+            with 0.9, go1 and anymal_c landed their feet so far ahead (0.19 m and 0.24 m from
+            the hip) that they fell within 2-7 s in 5 of 8 treadmill runs, none with 0.5).
         workspace_margin_frac: layer 4 triggers within this fraction of the sweep range from its
             limit (a leg swung from the very edge of its workspace lifts poorly).
         fis_nodes: nodes per leg of the FIS tables built at start-up.
@@ -77,13 +79,14 @@ class UtilityParams:
         max_horizon_s: longest recovery horizon.
         capture_point_gain: lateral step ``gain (v_y - v_cmd_y) sqrt(h/g)``.
         sagittal_feedback_gain: the same capture-point term added fore-aft to the FIS
-            touchdown (0 is the paper's pure FIS placement; in these simulations the pure rule
-            let the body run away over its feet within a few steps).
+            touchdown (0 is the paper's pure FIS placement, which let the body run away over its
+            feet within a few steps in these simulations; the recovery rule alone did not catch
+            it because the nominal touchdown was already feasible).
     """
 
     utility_threshold: float = 0.15
     marginal_utility_threshold: float = 0.7
-    touchdown_ratio: float = 0.9
+    touchdown_ratio: float = 0.5
     workspace_margin_frac: float = 0.08
     fis_nodes: int = 30
     min_speed_mps: float = 0.05
@@ -93,7 +96,7 @@ class UtilityParams:
     recovery_margin_frac: float = 0.05
     max_horizon_s: float = 0.6
     capture_point_gain: float = 1.0
-    sagittal_feedback_gain: float = 0.0
+    sagittal_feedback_gain: float = 1.0
 
     def __post_init__(self) -> None:
         for name in ("utility_threshold", "marginal_utility_threshold"):
@@ -254,6 +257,8 @@ class UtilityScheduler:
                 self.rule[k] = RULE_WORKSPACE
                 out.append(k)
                 swinging[k] = True
+                stance[k] = False
+                mask[self.tl[k]] = False
                 continue
             if not self.U[k] < p.utility_threshold:
                 self.rule[k] = RULE_UTILITY_HIGH
@@ -265,6 +270,15 @@ class UtilityScheduler:
                 self.rule[k] = RULE_SWING
                 out.append(k)
                 swinging[k] = True
+                # U* depends on who is in stance: once this leg is to swing, the others' U*
+                # is that of the new stance set (else a diagonal partner lifts on a stale U*).
+                stance[k] = False
+                if stance.any():
+                    mask[self.tl[k]] = False
+                    Us2 = self.q.evaluate(
+                        mask, xt, tdt, self.direction, dtt
+                    ).marginal_utility.tolist()
+                    self.Us = [Us2[l] if stance[j] else self.Us[j] for j, l in enumerate(self.tl)]
         for k in out:  # a swing keeps the sweep direction it started with
             self._swing_dir[k] = self.direction
         return out

@@ -154,8 +154,9 @@ class ScenarioRun:
         self.notes = list(self.rs.notes)
 
     def _place_robot(self) -> None:
-        """Standing pose, lowered or raised so the lowest foot sphere just touches its surface
-        (0.2 mm deep, so the feet are in contact from the first tick)."""
+        """Standing pose, lowered or raised so no foot is inside its surface and the lowest
+        just touches (0.2 mm deep, so feet are in contact from the first tick); feet over a
+        higher board set the height, the others drop the difference."""
         m, d, idx, r = self.m, self.d, self.idx, self.robot
         d.qpos[:] = pin_to_qpos(r.q_standing, r, idx, m.nq)
         mujoco.mj_kinematics(m, d)

@@ -90,7 +90,7 @@ def test_low_utility_lifts_a_diagonal_pair_never_neighbours(go1):
     td = s.td_nominal[FORWARD][0]
     s._since = [0.0] * 4  # touchdowns already seen at the nominal position
     s.td_x = [td] * 4
-    out, ctx = _settle(s, lambda t: _ctx(robot, np.full(4, -0.12), t=t))
+    out, ctx = _settle(s, lambda t: _ctx(robot, np.full(4, -0.2), t=t))
     assert all(u < 0.15 for u in s.U)
     lifted = {robot.leg_names[k] for k in out}
     assert lifted in ({"LF", "RH"}, {"RF", "LH"})  # two legs, not neighbours
@@ -108,7 +108,7 @@ def test_high_utility_and_marginal_utility_keep_legs_in_stance(go1):
     assert all(r == RULE_UTILITY_HIGH for r in s.rule)
     # Two diagonal legs in stance, both spent: each is still needed (U* ~ 0.75 > 0.7).
     modes = [STANCE, SWING, SWING, STANCE]
-    out, _ = _settle(s, lambda t: _ctx(robot, np.full(4, -0.12), modes=modes, t=t))
+    out, _ = _settle(s, lambda t: _ctx(robot, np.full(4, -0.2), modes=modes, t=t))
     assert out == [] and s.rule[0] == RULE_MARGINAL_HIGH and s.Us[0] > 0.7
 
 
@@ -127,7 +127,8 @@ def test_workspace_limit_plants_neighbours_past_mid_swing(go1):
 
 def test_touchdown_follows_the_ratio_and_the_direction(go1):
     robot, tables = go1
-    s = UtilityScheduler(robot, tables, UtilityParams(recovery=False), 0.25)
+    pure = UtilityParams(recovery=False, sagittal_feedback_gain=0.0)  # the paper's pure rule
+    s = UtilityScheduler(robot, tables, pure, 0.25)
     _settle(s, lambda t: _ctx(robot, np.zeros(4), v=(0.4, 0.0), t=t))
     ctx = _ctx(
         robot,
@@ -142,7 +143,7 @@ def test_touchdown_follows_the_ratio_and_the_direction(go1):
     assert tgt[0] - hip[0] == pytest.approx(s.td_nominal[FORWARD][0], abs=1e-9)
     assert s.td_nominal[FORWARD][0] > 0 > s.td_nominal[BACKWARD][0]
     # Moving backward over the feet: the backward-movement FIS places the foot behind.
-    s2 = UtilityScheduler(robot, tables, UtilityParams(recovery=False), 0.25)
+    s2 = UtilityScheduler(robot, tables, pure, 0.25)
     _settle(s2, lambda t: _ctx(robot, np.zeros(4), v=(-0.4, 0.0), t=t))
     assert s2.direction == BACKWARD
     ctxb = _ctx(

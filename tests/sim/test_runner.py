@@ -145,3 +145,27 @@ def test_baseline_walk_steps_every_leg_evenly():
     assert not summary.fell
     steps = summary.steps.values()
     assert min(steps) >= 3 and max(steps) - min(steps) <= 1  # no bounces counted as steps
+
+
+def test_utility_controller_walks_in_place_on_a_treadmill():
+    sets = [
+        "duration_s=6",
+        "world.belts=[{name='belt', ramp_s=1.0, speed=[{t_s=0.5, speed_mps=0.5}]}]",
+    ]
+    summary, sink = _run("treadmill-trot", sets, robot="go1", controller="utility")
+    assert not summary.fell
+    assert min(summary.steps.values()) >= 5
+    u = _series(sink, lambda r: r["ctrl"]["legs"]["LF"]["utility"])
+    swing = _series(sink, lambda r: r["ctrl"]["legs"]["LF"]["swing"])
+    # Clock-free: a leg lifts off when its utility has run low, not on a schedule.
+    onsets = np.flatnonzero(np.diff(swing) > 0) + 1  # the ticks the swings began
+    assert len(onsets) >= 4
+    # Each onset: utility run low (layer 1), or the workspace limit (layer 4, rule 5).
+    assert all(u[i] < 0.15 or sink.records[i]["ctrl"]["legs"]["LF"]["rule"] == 5 for i in onsets)
+
+
+def test_utility_controller_keeps_the_board_leg_still_on_a_split_walkway():
+    summary, _ = _run("split-walkway-1", ["duration_s=8"], robot="go1")
+    assert not summary.fell
+    assert summary.steps["LF"] <= 2  # on the board
+    assert min(summary.steps["RF"], summary.steps["LH"], summary.steps["RH"]) >= 6  # on the belt

@@ -1,0 +1,105 @@
+"""The utility controller's per-tick decision layer against the FIS core's explicit-sum path,
+in one process; then the closed-loop speed of ``speed-ramp-mu70``.
+
+Decision layer = U and U* of the stance legs, the four swing-onset rules, and, for each
+swinging leg, the touchdown with its recovery-feasibility search. The explicit path computes the
+same U* by explicit Minkowski sums of the stance legs' pFIS polygons (the definition, eq. 6).
+Run: ``python benchmarks/bench_utility.py [SECONDS]`` (closed loop; default 20).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from types import SimpleNamespace
+
+import numpy as np
+
+
+def _ctx(robot, foot_x, modes, t, v=0.3):  # noqa: ANN001, ANN202
+    from fistool.control.gait import GaitContext, LegStatus
+    from fistool.control.state import Command, RobotState
+
+    hips = np.array([leg.hip_base for leg in robot.legs])
+    feet = hips.copy()
+    feet[:, 0] += foot_x
+    feet[:, 2] = 0.0
+    kin = SimpleNamespace(
+        R_list=np.eye(3).tolist(), R=np.eye(3), foot_pos=feet, hip_pos=hips, robot=robot
+    )
+    s = RobotState(
+        t,
+        np.zeros(3),
+        np.array([1.0, 0, 0, 0]),
+        np.array([v, 0, 0.0]),
+        np.zeros(3),
+        np.zeros(12),
+        np.zeros(12),
+        np.ones(4, bool),
+    )
+    legs = [
+        LegStatus(mode=m, since_s=t - 0.1, liftoff_pos=feet[k].copy()) for k, m in enumerate(modes)
+    ]
+    return GaitContext(
+        s, kin, Command(), legs, np.zeros(3), np.zeros(3), 0.25, 0.3, robot.hip_height_m
+    )
+
+
+def main() -> None:
+    from fistool.control.state import STANCE, SWING
+    from fistool.control.utility import UtilityParams, UtilityScheduler
+    from fistool.fis import FISParams, marginal_utility_explicit, precompute
+    from fistool.fis.sets import FORWARD
+    from fistool.robot import load_robot
+
+    robot = load_robot("anymal_c")
+    tables = precompute(robot, FISParams(n_nodes=30, hip_height_m=robot.hip_height_m))
+    sched = UtilityScheduler(robot, tables, UtilityParams(), 0.25)
+    rng = np.random.default_rng(0)
+    n = 2000
+    ctxs = []
+    for i in range(n):
+        modes = [STANCE] * 4
+        if i % 2:  # half the ticks with a diagonal pair swinging (recovery search runs for both)
+            modes = [SWING, STANCE, STANCE, SWING]
+        ctxs.append(_ctx(robot, rng.uniform(-0.1, 0.1, 4), modes, 1.0 + i * 0.002))
+    t0 = time.perf_counter()
+    for c in ctxs:
+        sched.liftoffs(c)
+        for k, st in enumerate(c.legs):
+            if st.mode == SWING:
+                sched.touchdown_target(c, k)
+    fast = (time.perf_counter() - t0) / n
+    # Explicit path: U* by explicit Minkowski sums of the stance legs' pFIS at their nodes.
+    pf = [tables.pfis(leg, FORWARD) for leg in robot.leg_names]
+    m = 200
+    t0 = time.perf_counter()
+    for c in ctxs[:m]:
+        stance = [k for k, st in enumerate(c.legs) if st.mode == STANCE]
+        polys = []
+        for k in stance:
+            x = c.kin.foot_pos[k, 0] - c.kin.hip_pos[k, 0]
+            i = int(np.clip(np.searchsorted(tables.x[k], x), 0, tables.n_nodes - 1))
+            polys.append(pf[k][i])
+        marginal_utility_explicit(polys, 0.02)
+    slow = (time.perf_counter() - t0) / m
+    print(
+        f"decision layer (U, U*, 4 rules, touchdown + recovery search): {fast * 1e6:7.1f} us/tick"
+    )
+    print(
+        f"explicit Minkowski sums, U* only:                              {slow * 1e6:7.1f} us/tick  -> {slow / fast:.0f}x"
+    )
+
+    from fistool.sim.runner import ScenarioRun
+    from fistool.sim.scenario import load_scenario
+
+    seconds = float(sys.argv[1]) if len(sys.argv) > 1 else 20.0
+    sc, _, _ = load_scenario("speed-ramp-mu70", [f"duration_s={seconds}"])
+    r = ScenarioRun(sc).run()
+    print(
+        f"speed-ramp-mu70 ({robot.name}, {seconds:.0f} s, no log): {r.realtime_factor:.1f} simulated s per wall s, fell={r.fell}"
+    )
+
+
+if __name__ == "__main__":
+    main()
