@@ -6,8 +6,10 @@ For each disturbance at ``t_d`` (a push's start; a change of a belt's speed), ov
 - velocity error: horizontal base velocity over the world minus the commanded velocity (in
   the world); its peak magnitude;
 - recovery time: from ``t_d`` to the start of the first ``hold_s`` during which the velocity
-  error stays under ``band_mps`` and roll and pitch under ``band_rad`` (``None``: not
-  recovered within the window);
+  error stays inside the band and roll and pitch under ``band_rad`` (``None``: not recovered
+  within the window). The band is ``band_mps``, or 1.5 times the 95th percentile of the error
+  in the ``baseline_s`` before the disturbance if that is larger: a gait's own within-stride
+  velocity swing is not an unrecovered disturbance;
 - steps taken (touchdowns) until recovered (or over the window);
 - peak roll and pitch, rad;
 - capture-point excursion: the largest distance of the capture point ``p + v sqrt(z/g)`` from
@@ -32,6 +34,7 @@ class RecoveryParams:
     band_rad: float = 0.1
     hold_s: float = 0.5
     window_s: float = 5.0
+    baseline_s: float = 2.0
 
 
 def disturbances(params: dict[str, Any], duration_s: float) -> list[dict[str, Any]]:
@@ -100,9 +103,13 @@ def recovery_metrics(
         return out
     st = state[sel]
     err = np.linalg.norm(velocity_error(st), axis=1)
+    pre = (t_all >= t0 - p.baseline_s) & (t_all < t0)
+    band = p.band_mps
+    if pre.sum() > 10:
+        band = max(band, 1.5 * float(np.percentile(np.linalg.norm(velocity_error(state[pre]), axis=1), 95)))
     roll = st["base.rpy.roll"].to_numpy(dtype=float)
     pitch = st["base.rpy.pitch"].to_numpy(dtype=float)
-    ok = (err < p.band_mps) & (np.abs(roll) < p.band_rad) & (np.abs(pitch) < p.band_rad)
+    ok = (err < band) & (np.abs(roll) < p.band_rad) & (np.abs(pitch) < p.band_rad)
     dt = float(np.median(np.diff(t)))
     need = max(int(round(p.hold_s / dt)), 1)
     rec_time = None
@@ -132,6 +139,7 @@ def recovery_metrics(
     exc = np.hypot(cp[:, 0] - cx, cp[:, 1] - cy)
     out.update(
         peak_velocity_error_mps=float(err.max()),
+        band_mps=band,
         time_s=rec_time,
         recovered=rec_time is not None,
         steps=steps,
