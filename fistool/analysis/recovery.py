@@ -106,7 +106,9 @@ def recovery_metrics(
     pre = (t_all >= t0 - p.baseline_s) & (t_all < t0)
     band = p.band_mps
     if pre.sum() > 10:
-        band = max(band, 1.5 * float(np.percentile(np.linalg.norm(velocity_error(state[pre]), axis=1), 95)))
+        band = max(
+            band, 1.5 * float(np.percentile(np.linalg.norm(velocity_error(state[pre]), axis=1), 95))
+        )
     roll = st["base.rpy.roll"].to_numpy(dtype=float)
     pitch = st["base.rpy.pitch"].to_numpy(dtype=float)
     ok = (err < band) & (np.abs(roll) < p.band_rad) & (np.abs(pitch) < p.band_rad)

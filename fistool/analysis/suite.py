@@ -33,7 +33,7 @@ from typing import Any
 
 from fistool.errors import FistoolError, ScenarioError
 from fistool.sim.config import from_dict
-from fistool.sim.scenario import experiments_dirs, parse_value
+from fistool.sim.scenario import find_experiment_file, parse_value
 
 _EXPECT = re.compile(r"^\s*([A-Za-z0-9_.\-]+)\s*(==|=|!=|<=|>=|<|>)\s*(.+?)\s*$")
 _OPS: dict[str, Callable[[Any, Any], bool]] = {
@@ -107,20 +107,12 @@ def parse_expectation(text: str, file: str, key: str) -> Expectation:
 
 
 def find_suite(name_or_file: str) -> Path:
-    p = Path(name_or_file)
-    if p.suffix == ".toml" or p.is_file():
-        if not p.is_file():
-            raise ScenarioError(
-                str(p), "", "no such file" if not p.exists() else "is a folder, not a TOML file"
-            )
-        return p
-    for d in experiments_dirs():
-        c = d / f"{name_or_file}.toml"
-        if c.exists():
-            return c
-    raise ScenarioError(
-        name_or_file, "", "unknown suite; give a suite name in experiments/ or a .toml path"
-    )
+    found = find_experiment_file(name_or_file)
+    if found is None:
+        raise ScenarioError(
+            name_or_file, "", "unknown suite; give a suite name in experiments/ or a .toml path"
+        )
+    return found
 
 
 def load_suite(name_or_file: str) -> tuple[Suite, dict[str, list[Expectation]]]:

@@ -13,7 +13,7 @@ import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import mujoco
 import numpy as np
@@ -29,6 +29,24 @@ from fistool.sim.world import add_world, belt_speeds, enable_belts, surface_at
 
 FloatArray = NDArray[np.float64]
 AIRBORNE_DEBOUNCE_S = 0.04  # a touchdown counts after at least this long off the ground
+
+
+class TickWorld(NamedTuple):
+    """What the simulator saw and applied in one tick, for the log record."""
+
+    contact: list[bool]
+    force: list[list[float]]
+    surface: list[str]
+    R: FloatArray
+    cmd: Command
+    speeds: list[float]
+    f_ext: FloatArray
+    torque: FloatArray
+    push_i: int
+    tension: float
+    handle: FloatArray | None
+    v_surf: float
+    v_over: float
 
 
 class TickSink(Protocol):
@@ -260,7 +278,6 @@ class ScenarioRun:
         next_progress = 0.0
         next_frame = 0.0
         base_body = idx.base_body_id
-        hip_base = np.array([l.hip_base for l in r.legs])
         act = idx.actuator_ids
         belts = sc.world.belts
         wall0 = time.perf_counter()
@@ -319,29 +336,22 @@ class ScenarioRun:
                 v_over = (d.qvel[0] - v_surf) * c + d.qvel[1] * sn
                 distance += float(v_over) * dt
                 if sink is not None:
-                    sink.tick(
-                        t,
-                        self._record(
-                            t,
-                            s,
-                            tau,
-                            contact,
-                            force,
-                            surface,
-                            hip_base,
-                            R,
-                            cmd,
-                            speeds,
-                            f_ext,
-                            torque,
-                            push_i,
-                            tension,
-                            handle,
-                            v_surf,
-                            float(v_over),
-                            terms,
-                        ),
+                    world = TickWorld(
+                        contact,
+                        force,
+                        surface,
+                        R,
+                        cmd,
+                        speeds,
+                        f_ext,
+                        torque,
+                        push_i,
+                        tension,
+                        handle,
+                        v_surf,
+                        float(v_over),
                     )
+                    sink.tick(t, self._record(t, s, tau, terms, world))
                     if t >= next_flush:
                         sink.flush()
                         next_flush += 1.0
@@ -379,26 +389,12 @@ class ScenarioRun:
         return command_at(self.sc.command, t, self.sc.command_ramp_s)
 
     def _record(
-        self,
-        t,
-        s,
-        tau,
-        contact,
-        force,
-        surface,
-        hip_base,
-        R,
-        cmd,
-        speeds,
-        f_ext,
-        torque,
-        push_i,
-        tension,
-        handle,
-        v_surf,
-        v_over,
-        terms,
-    ) -> dict[str, Any]:  # noqa: ANN001, PLR0913
+        self, t: float, s: RobotState, tau: FloatArray, terms: dict[str, Any], w: TickWorld
+    ) -> dict[str, Any]:
+        """One tick's log record (see docs/scenarios.md for its fields)."""
+        contact, force, surface, R, cmd = w.contact, w.force, w.surface, w.R, w.cmd
+        speeds, f_ext, torque, push_i = w.speeds, w.f_ext, w.torque, w.push_i
+        tension, handle, v_surf, v_over = w.tension, w.handle, w.v_surf, w.v_over
         # Logged from the simulator (ground truth), not the controller's noisy estimate.
         d, idx = self.d, self.idx
         kin = self.controller.kin

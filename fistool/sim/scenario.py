@@ -254,8 +254,12 @@ def experiments_dirs() -> list[Path]:
     return [d for d in out if d.is_dir()]
 
 
-def find_scenario(name_or_file: str) -> Path:
-    """The file of a scenario given by name (``trot``) or path."""
+def find_experiment_file(name_or_file: str) -> Path | None:
+    """A TOML file given by path, or by name in :func:`experiments_dirs` (None: not found).
+
+    Raises:
+        ScenarioError: a ``.toml`` path that does not exist or is a folder.
+    """
     p = Path(name_or_file)
     if p.suffix == ".toml" or p.is_file():
         if not p.is_file():
@@ -267,6 +271,14 @@ def find_scenario(name_or_file: str) -> Path:
         c = d / f"{name_or_file}.toml"
         if c.exists():
             return c
+    return None
+
+
+def find_scenario(name_or_file: str) -> Path:
+    """The file of a scenario given by name (``trot``) or path."""
+    found = find_experiment_file(name_or_file)
+    if found is not None:
+        return found
     names = ", ".join(n for n, _ in list_scenarios()) or "(none found)"
     raise ScenarioError(
         name_or_file, "", f"unknown scenario; shipped: {names}; or give a .toml path"
