@@ -4,11 +4,12 @@ over the stance feet by a QP with friction cones and joint torque limits.
 Convention as in :mod:`fistool.fis.ffs`: ``F`` is the force the ground exerts on the foot,
 world-aligned, and a stance leg's joint torques are ``tau = g(q) - J^T F``.
 
-Solver: DAQP (dual active set, Arnström et al. 2022), chosen by ``benchmarks/bench_qp.py`` on
-this controller's own problems: 16 us per solve against ProxQP's 104 us, no constraint
-violations where ProxQP (updated in place) returned infeasible points on stance changes, and
-bit-identical results from run to run, which ProxQP's were not (so same scenario and seed
-would not give the same log).
+Solver: DAQP (dual active set, Arnstrom et al. 2022), chosen by ``benchmarks/bench_qp.py`` on
+this controller's own recorded problems: 17 us per solve against ProxQP's 174 us and
+quadprog's 83 us (which rejects a third of them as inconsistent), and bit-identical results
+from run to run, which ProxQP's are not (so same scenario and seed would not give the same
+log). With an earlier formulation ProxQP, updated in place, also returned infeasible points
+after stance changes.
 """
 
 from __future__ import annotations

@@ -273,7 +273,10 @@ class UtilityScheduler:
                 # U* depends on who is in stance: once this leg is to swing, the others' U*
                 # is that of the new stance set (else a diagonal partner lifts on a stale U*).
                 stance[k] = False
-                if stance.any():
+                pending = [
+                    j for j in range(self.n) if stance[j] and self.U[j] < p.utility_threshold
+                ]
+                if pending:  # only worth a new query if another leg might lift this tick
                     mask[self.tl[k]] = False
                     Us2 = self.q.evaluate(
                         mask, xt, tdt, self.direction, dtt
@@ -353,23 +356,38 @@ class UtilityScheduler:
         v_err = c * (vcx - vx) + sn * (vcy - vy)
         J = np.array([self.mass * v_err, self.mass * GRAVITY * horizon])
         dts = self.delta[leg] / v
-        h = 0.0
-        for k in stance:
-            xs = np.array([self.x[k], self.x[k] + sign * v * horizon])
-            Hs = self._support(k, xs, d)
-            h = h + (self.delta[k] / v) * (Hs[0] - Hs[1])
-        xc = self._x_nodes[leg]
         t_new = max(horizon - remaining, 0.0)
-        Hc0 = self._support(leg, xc, d)
-        Hc1 = self._support(leg, xc + sign * v * t_new, d)
-        total = h + dts * (Hc0 - Hc1)  # (N, K)
-        margin = (total - self.q.normals @ J).min(axis=1)
+        # Support of the stance legs' FIS over the horizon, and of the new leg's from the
+        # nominal touchdown: one gather of table rows (support functions add up).
+        entries = []
+        for k in stance:
+            dk = self.delta[k] / v
+            entries += [(k, self.x[k], dk), (k, self.x[k] + sign * v * horizon, -dk)]
+        n_stance = len(entries)
+        entries += [(leg, x_nom, dts), (leg, x_nom + sign * v * t_new, -dts)]
+        rows, w_lo, w_hi = [], [], []
+        for k, x, w in entries:
+            r, f = self.q._row(self.tl[k], x, d)
+            rows.append(r)
+            w_lo.append(w * (1.0 - f))
+            w_hi.append(w * f)
+        H = self.q.H
+        R = np.array(rows)
+        G0, G1 = H[R], H[R + 1]
+        W0, W1 = np.array(w_lo), np.array(w_hi)
+        nJ = self.q.normals @ J
+        h_stance = W0[:n_stance] @ G0[:n_stance] + W1[:n_stance] @ G1[:n_stance]
+        h_nom = h_stance + W0[n_stance:] @ G0[n_stance:] + W1[n_stance:] @ G1[n_stance:]
+        m_nom = float((h_nom - nJ).min())
         need = p.recovery_margin_frac * self.mass * GRAVITY * horizon
-        i_nom = int(np.argmin(np.abs(xc - x_nom)))
-        m_nom = float(np.interp(x_nom, xc, margin))
         if m_nom >= need:
             x_td, feasible, m = x_nom, True, m_nom
         else:
+            # Search the swing leg's nodes for the feasible touchdown closest to nominal.
+            xc = self._x_nodes[leg]
+            Hc0 = self._support(leg, xc, d)
+            Hc1 = self._support(leg, xc + sign * v * t_new, d)
+            margin = (h_stance + dts * (Hc0 - Hc1) - nJ).min(axis=1)
             ok = np.flatnonzero(margin >= need)
             if len(ok):
                 j = int(ok[np.argmin(np.abs(xc[ok] - x_nom))])
@@ -378,7 +396,6 @@ class UtilityScheduler:
                 j = int(np.argmax(margin))
                 feasible = False
             x_td, m = float(xc[j]), float(margin[j])
-        del i_nom
         self._rec[leg] = {
             "impulse_x_Ns": float(J[0]),
             "impulse_z_Ns": float(J[1]),
