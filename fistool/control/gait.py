@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fistool.control.kinematics import Kinematics
-from fistool.control.state import STANCE, SWING, Command, RobotState
+from fistool.control.state import STANCE, Command, RobotState
 
 FloatArray = NDArray[np.float64]
 GRAVITY = 9.81
@@ -183,7 +183,6 @@ class ClockedScheduler:
 
 
 __all__ = [
-    "SWING",
     "ClockedScheduler",
     "GaitContext",
     "GaitScheduler",

@@ -47,7 +47,6 @@ class Kinematics:
         ]
         # Columns of each leg's joints in the actuated vector.
         self.leg_cols = [[self.act_v.index(v) for v in leg.v_idx] for leg in robot.legs]
-        self.leg_v = [list(leg.v_idx) for leg in robot.legs]
         # Slices where indices are contiguous (the usual case): fancy indexing costs more.
         self._q_slice = _as_slice(self.act_q)
         self._v_slice = _as_slice(self.act_v)

@@ -67,11 +67,6 @@ def quat_to_rows(q: FloatArray) -> list[list[float]]:
     ]
 
 
-def quat_to_matrix(q: FloatArray) -> FloatArray:
-    """``(3, 3)`` rotation matrix of a unit quaternion ``(w, x, y, z)``."""
-    return np.array(quat_to_rows(q))
-
-
 def yaw_of(R: FloatArray) -> float:
     """Heading angle of a rotation matrix, rad."""
     return float(np.arctan2(R[1, 0], R[0, 0]))

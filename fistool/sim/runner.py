@@ -143,6 +143,7 @@ class ScenarioRun:
         self.belt_geoms = [m.geom(f"belt_{b.name}").id for b in sc.world.belts]
         if self.belt_geoms:
             enable_belts(m)
+        self._belt_of_surface = {b.name: i for i, b in enumerate(sc.world.belts)}
         self.world_geom = np.zeros(m.ngeom, dtype=bool)
         for g in range(m.ngeom):
             self.world_geom[g] = m.geom_bodyid[g] == 0
@@ -327,11 +328,8 @@ class ScenarioRun:
                 d.xfrc_applied[base_body, :3] = f_ext
                 d.xfrc_applied[base_body, 3:] = torque
                 # Speed over the surface under the base, along the heading.
-                v_surf = (
-                    -speeds[belts.index(next(b for b in belts if b.name == under.name))]
-                    if under.kind == "belt"
-                    else 0.0
-                )
+                b_i = self._belt_of_surface.get(under.name) if under.kind == "belt" else None
+                v_surf = -speeds[b_i] if b_i is not None else 0.0
                 c, sn = math.cos(yaw), math.sin(yaw)
                 v_over = (d.qvel[0] - v_surf) * c + d.qvel[1] * sn
                 distance += float(v_over) * dt

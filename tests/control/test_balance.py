@@ -8,25 +8,15 @@ from scipy.optimize import minimize
 
 from fistool.control.balance import BalanceGains, ForceQP
 from fistool.control.controller import Controller
-from fistool.control.state import RobotState
 from fistool.robot import load_robot
+from tests.control.standing import standing_state
 
 
 @pytest.fixture(scope="module")
 def setup():
     robot = load_robot("go1")
     c = Controller(robot)
-    q = np.concatenate([leg.q_standing for leg in robot.legs])
-    s = RobotState(
-        0.0,
-        robot.q_standing[:3].copy(),
-        np.array([1.0, 0, 0, 0]),
-        np.zeros(3),
-        np.zeros(3),
-        q,
-        np.zeros(12),
-        np.ones(4, bool),
-    )
+    s = standing_state(robot)
     c.kin.update(s)
     return robot, c
 

@@ -8,6 +8,7 @@ import pinocchio as pin
 from fistool.control.kinematics import Kinematics
 from fistool.control.state import RobotState
 from fistool.robot import load_robot
+from tests.control.standing import standing_state
 
 
 def _quat_wxyz(rng):
@@ -57,17 +58,7 @@ def test_foot_velocity_is_the_derivative_of_foot_position():
 def test_gravity_torques_match_rnea():
     robot = load_robot("go1")
     kin = Kinematics(robot)
-    q = np.concatenate([leg.q_standing for leg in robot.legs])
-    s = RobotState(
-        0.0,
-        robot.q_standing[:3].copy(),
-        np.array([1.0, 0, 0, 0]),
-        np.zeros(3),
-        np.zeros(3),
-        q,
-        np.zeros(12),
-        np.ones(4, bool),
-    )
+    s = standing_state(robot)
     kin.update(s)
     model = robot.model
     tau = pin.rnea(

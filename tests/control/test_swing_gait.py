@@ -8,10 +8,11 @@ import pytest
 from fistool.control.controller import Controller, ControllerParams
 from fistool.control.gait import GaitContext, raibert_target
 from fistool.control.kinematics import Kinematics
-from fistool.control.state import STANCE, SWING, Command, RobotState
+from fistool.control.state import STANCE, SWING, Command
 from fistool.control.swing import swing_reference
 from fistool.errors import ParameterError
 from fistool.robot import load_robot
+from tests.control.standing import standing_state
 
 
 def test_swing_reference_endpoints_apex_and_velocity():
@@ -33,18 +34,7 @@ def test_swing_reference_endpoints_apex_and_velocity():
         np.testing.assert_allclose(v, (np.array(b) - a) / (2 * eps * T), rtol=1e-5, atol=1e-8)
 
 
-def _state(robot, t=0.0, v=(0.0, 0.0, 0.0)):
-    q = np.concatenate([leg.q_standing for leg in robot.legs])
-    return RobotState(
-        t,
-        robot.q_standing[:3].copy(),
-        np.array([1.0, 0, 0, 0]),
-        np.array(v, dtype=float),
-        np.zeros(3),
-        q,
-        np.zeros(len(q)),
-        np.ones(4, bool),
-    )
+_state = standing_state
 
 
 @pytest.fixture(scope="module")
