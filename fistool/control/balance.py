@@ -37,6 +37,9 @@ class BalanceGains:
         kp_height, kd_height: 1/s^2 and 1/s on base height.
         kp_xy, kd_xy: 1/s^2 and 1/s on horizontal position (vs the integrated command) and
             velocity.
+        kp_lateral, kd_lateral: the same across the heading, if given (else ``kp_xy``,
+            ``kd_xy``): a robot that should yield fore-aft (to a leash) keeps its lateral
+            balance, which a diagonal support needs.
         max_xy_error_m: position error is clipped to this, so a pushed robot does not spring back
             hard; the reference follows the robot beyond it.
         kp_att, kd_att: 1/s^2 and 1/s on roll, pitch and yaw.
@@ -51,6 +54,8 @@ class BalanceGains:
     kd_height: float = 25.0
     kp_xy: float = 20.0
     kd_xy: float = 8.0
+    kp_lateral: float | None = None
+    kd_lateral: float | None = None
     max_xy_error_m: float = 0.1
     kp_att: float = 200.0
     kd_att: float = 30.0
@@ -61,6 +66,8 @@ class BalanceGains:
 
     def __post_init__(self) -> None:
         for k, v in self.__dict__.items():
+            if v is None and k in ("kp_lateral", "kd_lateral"):
+                continue
             if not np.isfinite(v) or v < 0:
                 raise ParameterError(f"controller.balance.{k}", v, "a finite number >= 0")
         if not 0 < self.friction_margin <= 1:

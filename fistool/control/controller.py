@@ -308,8 +308,17 @@ class Controller:
             ground = sum(zs) / len(zs)
         else:
             ground = pz - self.base_height
-        ax = g.kp_xy * ex + g.kd_xy * (vcx - vx)
-        ay = g.kp_xy * ey + g.kd_xy * (vcy - vy)
+        evx, evy = vcx - vx, vcy - vy
+        if g.kp_lateral is None and g.kd_lateral is None:
+            ax = g.kp_xy * ex + g.kd_xy * evx
+            ay = g.kp_xy * ey + g.kd_xy * evy
+        else:  # fore-aft and lateral gains differ: apply them in the heading frame
+            kpl = g.kp_xy if g.kp_lateral is None else g.kp_lateral
+            kdl = g.kd_xy if g.kd_lateral is None else g.kd_lateral
+            ch, sh = math.cos(self._ref_yaw), math.sin(self._ref_yaw)
+            a_f = g.kp_xy * (ch * ex + sh * ey) + g.kd_xy * (ch * evx + sh * evy)
+            a_l = kpl * (-sh * ex + ch * ey) + kdl * (-sh * evx + ch * evy)
+            ax, ay = ch * a_f - sh * a_l, sh * a_f + ch * a_l
         az = g.kp_height * (ground + self.base_height - pz) - g.kd_height * vz
         # Attitude error: rotation vector (small-angle) of R_des R^T, R_des the yaw reference.
         c, sn = math.cos(self._ref_yaw), math.sin(self._ref_yaw)

@@ -127,3 +127,37 @@ def test_torque_limits_bind(setup):
         tau = kin.gravity[cols] - _leg_jacobians(kin)[i].T @ f[i]
         assert np.all(tau >= lo[cols] - 1e-3) and np.all(tau <= hi[cols] + 1e-3)
     assert f[:, 2].sum() < wrench[2] - 1.0  # could not meet it
+
+
+def test_lateral_gains_act_across_the_heading():
+    """Yawed robot sliding at v: fore-aft damping kd_xy, lateral kd_lateral, in its heading."""
+    from fistool.control.controller import ControllerParams
+    from fistool.control.state import Command
+
+    robot = load_robot("go1")
+    yaw, v = 0.5, np.array([0.3, -0.2, 0.0])
+    gains = BalanceGains(kp_xy=0.0, kd_xy=2.0, kp_lateral=20.0, kd_lateral=12.0)
+    s = standing_state(robot, v=v)
+    s.base_quat = np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
+    c = Controller(robot, ControllerParams(kind="stand", balance=gains))
+    c.reset(s)
+    c.kin.update(s)
+    w = c._body_wrench(s, np.zeros(3), Command(), (True,) * 4)
+    ch, sh = np.cos(yaw), np.sin(yaw)
+    v_f, v_l = ch * v[0] + sh * v[1], -sh * v[0] + ch * v[1]
+    a_f, a_l = -2.0 * v_f, -12.0 * v_l
+    expected = robot.mass_kg * np.array([ch * a_f - sh * a_l, sh * a_f + ch * a_l])
+    np.testing.assert_allclose(w[:2], expected, rtol=1e-9)
+    # Without lateral gains, the same damping in every horizontal direction.
+    c = Controller(robot, ControllerParams(kind="stand", balance=BalanceGains(kd_xy=2.0)))
+    c.reset(s)
+    c.kin.update(s)
+    w = c._body_wrench(s, np.zeros(3), Command(), (True,) * 4)
+    np.testing.assert_allclose(w[:2], -2.0 * robot.mass_kg * v[:2], rtol=1e-9)
+
+
+def test_lateral_gains_are_validated():
+    from fistool.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="kd_lateral"):
+        BalanceGains(kd_lateral=-1.0)
