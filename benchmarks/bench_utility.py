@@ -16,7 +16,7 @@ from types import SimpleNamespace
 import numpy as np
 
 
-def _ctx(robot, foot_x, modes, t, v=0.3):  # noqa: ANN001, ANN202
+def _ctx(robot, foot_x, modes, t, since, v=0.3):  # noqa: ANN001, ANN202
     from fistool.control.gait import GaitContext, LegStatus
     from fistool.control.state import Command, RobotState
 
@@ -38,7 +38,7 @@ def _ctx(robot, foot_x, modes, t, v=0.3):  # noqa: ANN001, ANN202
         np.ones(4, bool),
     )
     legs = [
-        LegStatus(mode=m, since_s=t - 0.1, liftoff_pos=feet[k].copy()) for k, m in enumerate(modes)
+        LegStatus(mode=m, since_s=since, liftoff_pos=feet[k].copy()) for k, m in enumerate(modes)
     ]
     return GaitContext(
         s, kin, Command(), legs, np.zeros(3), np.zeros(3), 0.25, 0.3, robot.hip_height_m
@@ -62,7 +62,9 @@ def main() -> None:
         modes = [STANCE] * 4
         if i % 2:  # half the ticks with a diagonal pair swinging (recovery search runs for both)
             modes = [SWING, STANCE, STANCE, SWING]
-        ctxs.append(_ctx(robot, rng.uniform(-0.1, 0.1, 4), modes, 1.0 + i * 0.002))
+        # A touchdown every 150 ticks (0.3 s), as in walking: a stance's constants are reused.
+        t = 1.0 + i * 0.002
+        ctxs.append(_ctx(robot, rng.uniform(-0.1, 0.1, 4), modes, t, 1.0 + (i // 150) * 0.3))
     t0 = time.perf_counter()
     for c in ctxs:
         sched.liftoffs(c)

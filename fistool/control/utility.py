@@ -143,6 +143,7 @@ class UtilityScheduler:
         self.direction = FORWARD
         self.td_x = [0.0] * self.n  # foot x at each leg's last touchdown (U's reference)
         self._since = [-1.0] * self.n
+        self._liftoff_cache: list[tuple[tuple[float, int], float] | None] = [None] * self.n
         self.x = [0.0] * self.n
         self.U = [float("nan")] * self.n
         self.Us = [float("nan")] * self.n
@@ -328,6 +329,15 @@ class UtilityScheduler:
 
     def _liftoff_x(self, k: int, d: int) -> float:
         """Foot x where leg k's U reaches U_bar, given its touchdown x (area profile look-up)."""
+        key = (self.td_x[k], d)
+        hit = self._liftoff_cache[k]
+        if hit is not None and hit[0] == key:  # constant over a stance: look it up once
+            return hit[1]
+        x_lo = self._liftoff_x_of(k, d)
+        self._liftoff_cache[k] = (key, x_lo)
+        return x_lo
+
+    def _liftoff_x_of(self, k: int, d: int) -> float:
         A = self._area[d][k]
         x = self._x_nodes[k]
         a_td = float(np.interp(self.td_x[k], x, A))
@@ -335,6 +345,20 @@ class UtilityScheduler:
         if d == FORWARD:  # area grows with x: the foot moves toward smaller x
             return float(np.interp(target, A, x))
         return float(np.interp(target, A[::-1], x[::-1]))
+
+    def _gather_support(
+        self, entries: list[tuple[int, float, float]], d: int, H: FloatArray
+    ) -> FloatArray:
+        """``(K,)`` sum of ``w * pFIS support`` at each entry's foot x (leg, x, weight), N s."""
+        rows: list[int] = []
+        w_lo: list[float] = []
+        w_hi: list[float] = []
+        for k, x, w in entries:
+            r, f = self.q._row(self.tl[k], x, d)
+            rows.append(r)
+            w_hi.append(w * f)
+            w_lo.append(w - w * f)
+        return np.dot(w_lo + w_hi, H[rows + [r + 1 for r in rows]])
 
     def _recovery_touchdown(
         self, ctx: GaitContext, leg: int, x_nom: float, remaining: float
@@ -354,31 +378,21 @@ class UtilityScheduler:
         vx, vy, _ = s.base_lin_vel.tolist()
         vcx, vcy, _ = ctx.v_cmd_world.tolist()
         v_err = c * (vcx - vx) + sn * (vcy - vy)
-        J = np.array([self.mass * v_err, self.mass * GRAVITY * horizon])
+        J = (self.mass * v_err, self.mass * GRAVITY * horizon)
         dts = self.delta[leg] / v
         t_new = max(horizon - remaining, 0.0)
         # Support of the stance legs' FIS over the horizon, and of the new leg's from the
-        # nominal touchdown: one gather of table rows (support functions add up).
-        entries = []
+        # nominal touchdown: one gather of table rows each (support functions add up).
+        stance_entries = []
         for k in stance:
             dk = self.delta[k] / v
-            entries += [(k, self.x[k], dk), (k, self.x[k] + sign * v * horizon, -dk)]
-        n_stance = len(entries)
-        entries += [(leg, x_nom, dts), (leg, x_nom + sign * v * t_new, -dts)]
-        rows, w_lo, w_hi = [], [], []
-        for k, x, w in entries:
-            r, f = self.q._row(self.tl[k], x, d)
-            rows.append(r)
-            w_lo.append(w * (1.0 - f))
-            w_hi.append(w * f)
+            stance_entries += [(k, self.x[k], dk), (k, self.x[k] + sign * v * horizon, -dk)]
+        new_entries = [(leg, x_nom, dts), (leg, x_nom + sign * v * t_new, -dts)]
         H = self.q.H
-        R = np.array(rows)
-        G0, G1 = H[R], H[R + 1]
-        W0, W1 = np.array(w_lo), np.array(w_hi)
-        nJ = self.q.normals @ J
-        h_stance = W0[:n_stance] @ G0[:n_stance] + W1[:n_stance] @ G1[:n_stance]
-        h_nom = h_stance + W0[n_stance:] @ G0[n_stance:] + W1[n_stance:] @ G1[n_stance:]
-        m_nom = float((h_nom - nJ).min())
+        nJ = np.dot(self.q.normals, J)
+        h_stance = self._gather_support(stance_entries, d, H) - nJ
+        h_nom = h_stance + self._gather_support(new_entries, d, H)
+        m_nom = float(h_nom.min())
         need = p.recovery_margin_frac * self.mass * GRAVITY * horizon
         if m_nom >= need:
             x_td, feasible, m = x_nom, True, m_nom
@@ -387,7 +401,7 @@ class UtilityScheduler:
             xc = self._x_nodes[leg]
             Hc0 = self._support(leg, xc, d)
             Hc1 = self._support(leg, xc + sign * v * t_new, d)
-            margin = (h_stance + dts * (Hc0 - Hc1) - nJ).min(axis=1)
+            margin = (h_stance + dts * (Hc0 - Hc1)).min(axis=1)
             ok = np.flatnonzero(margin >= need)
             if len(ok):
                 j = int(ok[np.argmin(np.abs(xc[ok] - x_nom))])
@@ -397,8 +411,8 @@ class UtilityScheduler:
                 feasible = False
             x_td, m = float(xc[j]), float(margin[j])
         self._rec[leg] = {
-            "impulse_x_Ns": float(J[0]),
-            "impulse_z_Ns": float(J[1]),
+            "impulse_x_Ns": J[0],
+            "impulse_z_Ns": J[1],
             "horizon_s": horizon,
             "feasible": int(feasible),
             "margin_Ns": m,
