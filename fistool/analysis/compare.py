@@ -31,6 +31,7 @@ def compare_rows(summaries: list[dict[str, Any]]) -> list[dict[str, Any]]:
                     "gait": seg.get("gait"),
                     "beats": seg.get("beats"),
                     "cot_abs": (seg.get("cot") or {}).get("abs"),
+                    "roll_p95_rad": (seg.get("attitude") or {}).get("roll_p95_rad"),
                     "recoveries": sum(1 for r in s["recoveries"] if r["recovered"]),
                     "disturbances": len(s["recoveries"]),
                 }

@@ -20,6 +20,7 @@ import numpy as np
 import pandas as pd
 
 from fistool.analysis import figures as fig
+from fistool.analysis.attitude import attitude_excursions
 from fistool.analysis.contacts import (
     ContactParams,
     contact_events,
@@ -115,6 +116,7 @@ def analyze(
                 "speed_mps": speed,
                 "stance_s": stance,
                 "cot": cost_of_transport(state, mass, a, b),
+                "attitude": attitude_excursions(state, a, b),
             }
         )
     summ = frames.summary or {}
@@ -141,6 +143,7 @@ def analyze(
         "fall_reason": summ.get("fall_reason", ""),
         "distance_m": summ.get("distance_m"),
         "mean_speed_mps": summ.get("mean_speed_mps"),
+        "attitude": attitude_excursions(state, t0 + settle_s, t1),
         "steps": steps_per_leg(events, legs),
         "steps_by_surface": steps_per_surface(events, legs),
         "stance_s": {
@@ -317,6 +320,9 @@ def text_summary(s: dict[str, Any]) -> str:
         "fell       "
         + (f"yes, at {s['fall_time_s']:.2f} s ({s['fall_reason']})" if s["fell"] else "no"),
         "steps      " + "  ".join(f"{k} {v}" for k, v in s["steps"].items()),
+        f"attitude   |roll| p95 {_fmt(s['attitude']['roll_p95_rad'], 3)} max "
+        f"{_fmt(s['attitude']['roll_max_rad'], 3)} rad, |pitch| p95 "
+        f"{_fmt(s['attitude']['pitch_p95_rad'], 3)} max {_fmt(s['attitude']['pitch_max_rad'], 3)} rad",
     ]
     for r in s["segments"]:
         cot = r["cot"]["abs"]
@@ -347,6 +353,8 @@ def _segment_table(s: dict[str, Any]) -> list[list[str]]:
         *[f"phase {l}" for l in legs],
         "CoT abs",
         "CoT pos",
+        "roll p95 [rad]",
+        "pitch p95 [rad]",
     ]
     rows = [head]
     for r in s["segments"]:
@@ -364,6 +372,8 @@ def _segment_table(s: dict[str, Any]) -> list[list[str]]:
                 *[_fmt(r["limb_phase"].get(l), 2) for l in legs],
                 _fmt(r["cot"]["abs"], 2),
                 _fmt(r["cot"]["positive"], 2),
+                _fmt(r["attitude"]["roll_p95_rad"], 3),
+                _fmt(r["attitude"]["pitch_p95_rad"], 3),
             ]
         )
     return rows

@@ -105,3 +105,19 @@ def test_segments_and_disturbances_from_parameters():
     assert segs[2].settled_s == pytest.approx(5.0 + 1.0 + 1.0)
     kinds = [d["kind"] for d in disturbances(params, 10.0)]
     assert kinds == ["push", "belt start", "belt stop"]
+
+
+def test_attitude_excursions_of_a_sinusoidal_roll():
+    """|A sin(w t)| sampled over whole periods: its q-quantile is A sin(q pi / 2)."""
+    from fistool.analysis.attitude import attitude_excursions
+
+    t = np.arange(0.0, 10.0, 0.001)
+    A = 0.2
+    state = pd.DataFrame(
+        {"base.rpy.roll": A * np.sin(2 * np.pi * t), "base.rpy.pitch": -0.05 + 0 * t}, index=t
+    )
+    a = attitude_excursions(state, 2.0, 8.0)
+    assert a["roll_p95_rad"] == pytest.approx(A * np.sin(0.95 * np.pi / 2), rel=1e-3)
+    assert a["roll_max_rad"] == pytest.approx(A, rel=1e-6)
+    assert a["pitch_max_rad"] == pytest.approx(0.05) and a["pitch_p95_rad"] == pytest.approx(0.05)
+    assert attitude_excursions(state, 20.0, 30.0)["roll_max_rad"] is None
