@@ -43,6 +43,12 @@ def robots() -> None:
 @click.option("--no-friction", is_flag=True, help="Actuation-only sets (no friction cone).")
 @click.option("--dims", type=click.Choice(["2", "3"]), default="2", show_default=True)
 @click.option("--fz-max", type=float, default=None, help="Normal force cap per leg [N].")
+@click.option(
+    "--sweep-limit",
+    type=float,
+    default=None,
+    help="Cap the sweep at |x| <= FRAC x hip height (default: full reach).",
+)
 @click.option("--feet", default=None, help="Foot frame names, comma separated.")
 @click.option("--override", "override_path", type=click.Path(), default=None, help="Robot TOML.")
 @click.option("--out", type=click.Path(), default=None, help="Table file [reports/ROBOT/fis.npz].")
@@ -55,6 +61,7 @@ def precompute(
     no_friction: bool,
     dims: str,
     fz_max: float | None,
+    sweep_limit: float | None,
     feet: str | None,
     override_path: str | None,
     out: str | None,
@@ -71,6 +78,7 @@ def precompute(
         friction=not no_friction,
         dims=int(dims),
         fz_max_N=fz_max,
+        sweep_limit_frac=sweep_limit,
         feet=feet,
         override_path=override_path,
         out=out,

@@ -97,7 +97,12 @@ def make_scheduler(robot: RobotModel, p: ControllerParams) -> tuple[GaitSchedule
         from fistool.fis.tables import FISParams, precompute
 
         tables = precompute(
-            robot, FISParams(n_nodes=p.utility.fis_nodes, hip_height_m=robot.hip_height_m)
+            robot,
+            FISParams(
+                n_nodes=p.utility.fis_nodes,
+                hip_height_m=robot.hip_height_m,
+                sweep_limit_frac=p.utility.sweep_limit_frac,
+            ),
         )
         return UtilityScheduler(robot, tables, p.utility, p.swing_time_s), p.stance_time_s or 0.3
     if p.kind == "baseline-trot":

@@ -69,6 +69,11 @@ class UtilityParams:
         workspace_margin_frac: layer 4 triggers within this fraction of the sweep range from its
             limit (a leg swung from the very edge of its workspace lifts poorly).
         fis_nodes: nodes per leg of the FIS tables built at start-up.
+        sweep_limit_frac: the stance workspace of those tables, ``|x| <= frac * hip height``
+            (None: the whole reachable range). It sets U's and the trade-off ratios' ``lim``:
+            go1 reaches 1.14 hip heights fore and aft, far into near-straight-leg
+            configurations; capped at 0.8 its ratio-0.9 touchdown (+0.08 m) and U = 0.15
+            lift-off (-0.087 m) are symmetric about the hip, the paper's geometry.
         min_speed_mps: speeds below this count as this in ``dt = delta / v``.
         direction_hysteresis_mps: the sweep direction switches beyond +- this speed.
         speed_filter_hz: cut-off of the low-pass on the body's speed over its feet (the FIS
@@ -89,6 +94,7 @@ class UtilityParams:
     touchdown_ratio: float = 0.5
     workspace_margin_frac: float = 0.08
     fis_nodes: int = 30
+    sweep_limit_frac: float | None = None
     min_speed_mps: float = 0.05
     direction_hysteresis_mps: float = 0.15
     speed_filter_hz: float = 0.5
@@ -107,6 +113,10 @@ class UtilityParams:
             raise ParameterError("controller.utility.touchdown_ratio", self.touchdown_ratio, "> 0")
         if self.fis_nodes < 5:
             raise ParameterError("controller.utility.fis_nodes", self.fis_nodes, "an integer >= 5")
+        if self.sweep_limit_frac is not None and not self.sweep_limit_frac > 0:
+            raise ParameterError(
+                "controller.utility.sweep_limit_frac", self.sweep_limit_frac, "a fraction > 0"
+            )
         if self.min_speed_mps <= 0:
             raise ParameterError("controller.utility.min_speed_mps", self.min_speed_mps, "> 0")
 

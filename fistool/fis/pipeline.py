@@ -28,6 +28,7 @@ def run_precompute(
     friction: bool = True,
     dims: int = 2,
     fz_max_N: float | None = None,
+    sweep_limit_frac: float | None = None,
     feet: str | None = None,
     override_path: str | None = None,
     out: str | Path | None = None,
@@ -43,6 +44,7 @@ def run_precompute(
         friction=friction,
         dims=dims,
         fz_max_N=fz_max_N,
+        sweep_limit_frac=sweep_limit_frac,
     )
     override = load_override(override_path) if override_path else None
     foot_list = tuple(f.strip() for f in feet.split(",") if f.strip()) if feet else None

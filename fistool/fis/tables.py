@@ -43,6 +43,8 @@ class FISParams:
         friction: False for the actuation-only sets (no friction cone; ``Fz >= 0`` stays).
         dims: 2 (sagittal Fx, Fz) or 3 (Fx, Fy, Fz).
         fz_max_N: normal force cap per leg, N; default ``FZ_MAX_WEIGHTS`` robot weights.
+        sweep_limit_frac: caps the sweep at ``|x| <= sweep_limit_frac * hip height`` (the stance
+            workspace short of full reach); None sweeps the whole reachable range.
     """
 
     n_nodes: int = 50
@@ -51,6 +53,7 @@ class FISParams:
     friction: bool = True
     dims: int = 2
     fz_max_N: float | None = None
+    sweep_limit_frac: float | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.n_nodes, int) or self.n_nodes < 2:
@@ -65,6 +68,10 @@ class FISParams:
             raise ParameterError("hip_height_m", self.hip_height_m, "a height > 0 m")
         if self.fz_max_N is not None and not (np.isfinite(self.fz_max_N) and self.fz_max_N > 0):
             raise ParameterError("fz_max_N", self.fz_max_N, "a force > 0 N")
+        if self.sweep_limit_frac is not None and not (
+            np.isfinite(self.sweep_limit_frac) and self.sweep_limit_frac > 0
+        ):
+            raise ParameterError("sweep_limit_frac", self.sweep_limit_frac, "a fraction > 0")
 
     def resolved(self, robot: RobotModel) -> FISParams:
         """These parameters with every ``None`` replaced by the robot's value."""
@@ -199,7 +206,14 @@ def precompute(robot: RobotModel, params: FISParams | None = None) -> FISTables:
     assert p.hip_height_m is not None and p.fz_max_N is not None
     mu = p.mu if p.friction else None
     sweeps: list[LegSweep] = [
-        leg_sweep(robot, leg, p.n_nodes, p.hip_height_m) for leg in robot.legs
+        leg_sweep(
+            robot,
+            leg,
+            p.n_nodes,
+            p.hip_height_m,
+            None if p.sweep_limit_frac is None else p.sweep_limit_frac * p.hip_height_m,
+        )
+        for leg in robot.legs
     ]
     ffs = [
         feasible_force_sets(s.jacobian, leg.torque_lower, leg.torque_upper, mu, p.fz_max_N, p.dims)

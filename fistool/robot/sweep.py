@@ -58,10 +58,17 @@ class LegSweep:
         return float(self.x[1] - self.x[0]) if len(self.x) > 1 else 0.0
 
 
-def leg_sweep(robot: RobotModel, leg: Leg, n_nodes: int, height_m: float | None = None) -> LegSweep:
+def leg_sweep(
+    robot: RobotModel,
+    leg: Leg,
+    n_nodes: int,
+    height_m: float | None = None,
+    x_limit_m: float | None = None,
+) -> LegSweep:
     """Solve IK at ``n_nodes`` evenly spaced foot positions across the leg's reachable x range.
 
-    The range is found from the joint limits (an injured, restricted leg sweeps less).
+    The range is found from the joint limits (an injured, restricted leg sweeps less), and
+    capped at ``|x| <= x_limit_m`` when given (a stance workspace short of full reach).
 
     Raises:
         ParameterError: ``n_nodes < 2``.
@@ -72,6 +79,19 @@ def leg_sweep(robot: RobotModel, leg: Leg, n_nodes: int, height_m: float | None 
     h = robot.hip_height_m if height_m is None else float(height_m)
     ik = LegIK(robot.model, leg)
     x_min, x_max, q_min, q_max = reachable_x_range(ik, h, leg.q_standing)
+    if x_limit_m is not None:
+        if not x_limit_m > 0:
+            raise ParameterError("sweep limit", x_limit_m, "a distance > 0 m")
+        if x_min < -x_limit_m:
+            x_min, q_min = (
+                -x_limit_m,
+                ik.solve(np.array([-x_limit_m, leg.foot_offset_y, -h]), q_min)[0],
+            )
+        if x_max > x_limit_m:
+            x_max, q_max = (
+                x_limit_m,
+                ik.solve(np.array([x_limit_m, leg.foot_offset_y, -h]), q_max)[0],
+            )
     if x_max - x_min <= 1e-3:
         raise RobotModelError(
             robot.name,

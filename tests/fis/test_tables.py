@@ -10,6 +10,7 @@ from fistool import (
     FORWARD,
     FISParams,
     FISQuery,
+    ParameterError,
     bundled_names,
     chebyshev_radius,
     combined_fis,
@@ -156,3 +157,20 @@ def test_friction_off_sets_contain_friction_sets(go1) -> None:  # type: ignore[n
     a = precompute(go1, FISParams(n_nodes=8))
     b = precompute(go1, FISParams(n_nodes=8, friction=False))
     assert np.all(b.volume >= a.volume - 1e-6)
+
+
+def test_sweep_limit_sets_the_tables_range_and_is_kept_in_the_file(go1, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from fistool.fis.io import load_tables, save_tables
+
+    T = precompute(go1, FISParams(n_nodes=10, sweep_limit_frac=0.8))
+    cap = 0.8 * go1.hip_height_m
+    assert np.allclose(T.x[:, 0], -cap) and np.allclose(T.x[:, -1], cap)
+    # The ratio-0.9 touchdown and the U = 0.15 lift-off straddle the hip in the capped sweep.
+    x_td = touchdown_position(T, "LF", 0.9, "forward")
+    A = T.volume[0, T.leg_index("LF")]
+    x_lo = np.interp(0.15 * np.interp(x_td, T.x[0], A), A, T.x[0])
+    assert x_td > 0 > x_lo and abs(x_td + x_lo) < 0.2 * (x_td - x_lo)
+    path = save_tables(T, tmp_path / "t.npz")
+    assert load_tables(path).params.sweep_limit_frac == 0.8
+    with pytest.raises(ParameterError):
+        FISParams(sweep_limit_frac=0.0)

@@ -7,6 +7,7 @@ import pinocchio as pin
 import pytest
 
 from fistool import (
+    ParameterError,
     RobotModelError,
     bundled_names,
     leg_sweep,
@@ -72,6 +73,21 @@ def test_sweep_nodes_are_at_constant_height_and_jacobian_matches_finite_differen
             ]
         )
         assert np.allclose(s.jacobian[k], fd, atol=1e-6)
+
+
+def test_sweep_limit_caps_the_range_and_keeps_nodes_on_the_ik(go1) -> None:  # type: ignore[no-untyped-def]
+    leg = go1.leg("LF")
+    full = leg_sweep(go1, leg, 12)
+    s = leg_sweep(go1, leg, 12, x_limit_m=0.2)
+    assert full.x[0] < -0.2 and full.x[-1] > 0.2  # go1 reaches further than the cap
+    assert s.x[0] == pytest.approx(-0.2) and s.x[-1] == pytest.approx(0.2)
+    ik = LegIK(go1.model, leg)
+    for k in (0, 6, 11):
+        assert ik.foot_rel_hip(s.q[k]) == pytest.approx([s.x[k], s.y, -s.height_m], abs=1e-5)
+    # A cap beyond the reach changes nothing; a non-positive cap is an error.
+    assert leg_sweep(go1, leg, 12, x_limit_m=5.0).x == pytest.approx(full.x)
+    with pytest.raises(ParameterError):
+        leg_sweep(go1, leg, 12, x_limit_m=0.0)
 
 
 def test_injured_leg_has_a_shorter_sweep(go1) -> None:  # type: ignore[no-untyped-def]

@@ -169,3 +169,34 @@ def test_utility_controller_keeps_the_board_leg_still_on_a_split_walkway():
     assert not summary.fell
     assert summary.steps["LF"] <= 2  # on the board
     assert min(summary.steps["RF"], summary.steps["LH"], summary.steps["RH"]) >= 6  # on the belt
+
+
+@pytest.mark.parametrize(
+    ("threshold", "gait_slow"), [(0.5, "three-beat"), (0.8, "trot")], ids=["mu50", "mu80"]
+)
+def test_gait_emerges_from_the_marginal_utility_threshold_and_speed(tmp_path, threshold, gait_slow):
+    """Fig. 5's direction on go1 (paper geometry: sweep capped at 0.8 hip heights, touchdown
+    ratio 0.9): a low U*_bar holds a diagonal partner back at 0.3 m/s (three beats), a high one
+    lets the pair go together (trot); at 0.6 m/s both trot. Nothing in the controller names a
+    gait."""
+    from fistool.analysis.report import analyze
+    from fistool.log.record import run_and_log
+
+    sets = [
+        "duration_s=24",
+        "world.belts=[{name='belt', ramp_s=1.0, speed=[{t_s=0.5, speed_mps=0.3}, "
+        "{t_s=13.0, speed_mps=0.6}]}]",
+        "controller.utility.touchdown_ratio=0.9",
+        "controller.utility.sweep_limit_frac=0.8",
+        "sensor_noise.joint_pos_rad=0.0001",
+        f"controller.utility.marginal_utility_threshold={threshold}",
+    ]
+    log = tmp_path / "ramp.mcap"
+    run_and_log("speed-ramp-mu60", sets, robot="go1", seed=1, out=log)
+    s = analyze(log).summary
+    assert not s["fell"]
+    slow, fast = s["segments"][1], s["segments"][2]
+    assert slow["walking_speed_mps"] == pytest.approx(0.3)
+    assert fast["walking_speed_mps"] == pytest.approx(0.6)
+    assert slow["gait"] == gait_slow and slow["strides"] >= 8
+    assert fast["gait"] == "trot" and fast["beats"] == 2
