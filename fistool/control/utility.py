@@ -356,20 +356,6 @@ class UtilityScheduler:
             return float(np.interp(target, A, x))
         return float(np.interp(target, A[::-1], x[::-1]))
 
-    def _gather_support(
-        self, entries: list[tuple[int, float, float]], d: int, H: FloatArray
-    ) -> FloatArray:
-        """``(K,)`` sum of ``w * pFIS support`` at each entry's foot x (leg, x, weight), N s."""
-        rows: list[int] = []
-        w_lo: list[float] = []
-        w_hi: list[float] = []
-        for k, x, w in entries:
-            r, f = self.q._row(self.tl[k], x, d)
-            rows.append(r)
-            w_hi.append(w * f)
-            w_lo.append(w - w * f)
-        return np.dot(w_lo + w_hi, H[rows + [r + 1 for r in rows]])
-
     def _recovery_touchdown(
         self, ctx: GaitContext, leg: int, x_nom: float, remaining: float
     ) -> float:
@@ -396,12 +382,13 @@ class UtilityScheduler:
         stance_entries = []
         for k in stance:
             dk = self.delta[k] / v
-            stance_entries += [(k, self.x[k], dk), (k, self.x[k] + sign * v * horizon, -dk)]
-        new_entries = [(leg, x_nom, dts), (leg, x_nom + sign * v * t_new, -dts)]
-        H = self.q.H
+            l = self.tl[k]
+            stance_entries += [(l, self.x[k], dk), (l, self.x[k] + sign * v * horizon, -dk)]
+        l = self.tl[leg]
+        new_entries = [(l, x_nom, dts), (l, x_nom + sign * v * t_new, -dts)]
         nJ = np.dot(self.q.normals, J)
-        h_stance = self._gather_support(stance_entries, d, H) - nJ
-        h_nom = h_stance + self._gather_support(new_entries, d, H)
+        h_stance = self.q.support_sum(stance_entries, d) - nJ
+        h_nom = h_stance + self.q.support_sum(new_entries, d)
         m_nom = float(h_nom.min())
         need = p.recovery_margin_frac * self.mass * GRAVITY * horizon
         if m_nom >= need:

@@ -116,6 +116,22 @@ class FISQuery:
         r, t = self.rows(legs, x, direction)
         return ((1 - t) * dt) @ self.H[r] + (t * dt) @ self.H[r + 1]
 
+    def support_sum(self, entries: list[tuple[int, float, float]], direction: int) -> FloatArray:
+        """``(K,)`` support values of ``sum w * pFIS_l(x)`` over ``(leg, x, w)`` entries, N s.
+
+        Weights may be negative (a FIS from ``x_a`` to ``x_b`` is ``dt (P(x_a) - P(x_b))`` in
+        support values). The per-tick form of :meth:`support`: Python floats, one gather.
+        """
+        rows: list[int] = []
+        w_lo: list[float] = []
+        w_hi: list[float] = []
+        for l, x, w in entries:
+            r, f = self._row(l, x, direction)
+            rows.append(r)
+            w_hi.append(w * f)
+            w_lo.append(w - w * f)
+        return np.dot(w_lo + w_hi, self.H[rows + [r + 1 for r in rows]])
+
     def margin(
         self,
         impulse: FloatArray,

@@ -174,3 +174,21 @@ def test_sweep_limit_sets_the_tables_range_and_is_kept_in_the_file(go1, tmp_path
     assert load_tables(path).params.sweep_limit_frac == 0.8
     with pytest.raises(ParameterError):
         FISParams(sweep_limit_frac=0.0)
+
+
+def test_support_sum_equals_the_array_support(go1_tables) -> None:  # type: ignore[no-untyped-def]
+    """The per-tick scalar path against the array path, with signed weights (FIS x_a -> x_b)."""
+    q = FISQuery(go1_tables)
+    x0, x1 = go1_tables.x[0, 0], go1_tables.x[0, -1]
+    legs = np.array([0, 1, 3])
+    xa = rng.uniform(x0, x1, 3)
+    xb = xa - 0.05
+    w = rng.uniform(0.01, 0.2, 3)
+    d = np.zeros(3, dtype=np.int64)
+    got = q.support_sum(
+        [(int(l), float(a), float(k)) for l, a, k in zip(legs, xa, w, strict=True)]
+        + [(int(l), float(b), -float(k)) for l, b, k in zip(legs, xb, w, strict=True)],
+        0,
+    )
+    want = q.support(legs, xa, d, w) - q.support(legs, xb, d, w)
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-9)
