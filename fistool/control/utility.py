@@ -66,6 +66,14 @@ class UtilityParams:
         touchdown_ratio: braking/propelling FIS ratio at touchdown (0.9 in the paper; 0.5 here:
             with 0.9, go1 and anymal_c landed their feet so far ahead (0.19 m and 0.24 m from
             the hip) that they fell within 2-7 s in 5 of 8 treadmill runs, none with 0.5).
+        touchdown_ratio_hind: the same for the hind legs (hips behind the hips' centre); None
+            uses ``touchdown_ratio``. The paper notes the choice "may depend on the leg and its
+            intended function": a knee-forward hind leg (anymal_c) is biased to propel, its
+            ratio reaching only 0.58 at its front limit, so ratio 0.5 lands it 0.21 m ahead of
+            its hip, near the centre of mass. Measured on anymal_c with 0.3 (touchdown 0.03 m
+            ahead): the CoT ramp and split walkway 1 then pass and the legs step evenly
+            (60-63 steps each, against 45-92), but over the noise seeds of ``robustness`` 13
+            of 21 anymal_c runs stay up against 17 with the default, so it is not the default.
         workspace_margin_frac: layer 4 triggers within this fraction of the sweep range from its
             limit (a leg swung from the very edge of its workspace lifts poorly).
         fis_nodes: nodes per leg of the FIS tables built at start-up.
@@ -92,6 +100,7 @@ class UtilityParams:
     utility_threshold: float = 0.15
     marginal_utility_threshold: float = 0.7
     touchdown_ratio: float = 0.5
+    touchdown_ratio_hind: float | None = None
     workspace_margin_frac: float = 0.08
     fis_nodes: int = 30
     sweep_limit_frac: float | None = None
@@ -109,8 +118,10 @@ class UtilityParams:
             v = getattr(self, name)
             if not 0 <= v <= 1:
                 raise ParameterError(f"controller.utility.{name}", v, "a number in [0, 1]")
-        if not self.touchdown_ratio > 0:
-            raise ParameterError("controller.utility.touchdown_ratio", self.touchdown_ratio, "> 0")
+        for name in ("touchdown_ratio", "touchdown_ratio_hind"):
+            v = getattr(self, name)
+            if v is not None and not v > 0:
+                raise ParameterError(f"controller.utility.{name}", v, "a ratio > 0")
         if self.fis_nodes < 5:
             raise ParameterError("controller.utility.fis_nodes", self.fis_nodes, "an integer >= 5")
         if self.sweep_limit_frac is not None and not self.sweep_limit_frac > 0:
@@ -143,8 +154,19 @@ class UtilityScheduler:
         self.margin_x = [
             p.workspace_margin_frac * (b - a) for a, b in zip(self.x_min, self.x_max, strict=True)
         ]
+        hip_x = [float(leg.hip_base[0]) for leg in robot.legs]
+        mid_x = sum(hip_x) / len(hip_x)
+        self.touchdown_ratio = [
+            p.touchdown_ratio_hind
+            if x < mid_x and p.touchdown_ratio_hind is not None
+            else p.touchdown_ratio
+            for x in hip_x
+        ]
         self.td_nominal = [
-            [touchdown_position(tables, leg, p.touchdown_ratio, d) for leg in robot.leg_names]
+            [
+                touchdown_position(tables, leg, r, d)
+                for leg, r in zip(robot.leg_names, self.touchdown_ratio, strict=True)
+            ]
             for d in (FORWARD, BACKWARD)
         ]
         self.neighbours = [[robot.leg_names.index(n) for n in leg.neighbours] for leg in robot.legs]

@@ -157,6 +157,23 @@ def test_touchdown_follows_the_ratio_and_the_direction(go1):
     assert s2.touchdown_target(ctxb, 0)[0] - hip[0] < 0
 
 
+def test_hind_legs_take_their_own_touchdown_ratio(go1):
+    """go1's four legs have the same FIS, so only the ratio separates fore and hind touchdown."""
+    from fistool.fis.utility import touchdown_position
+
+    robot, tables = go1
+    s = UtilityScheduler(robot, tables, UtilityParams(touchdown_ratio_hind=0.3), 0.25)
+    for k, leg in enumerate(robot.leg_names):
+        r = 0.3 if leg.endswith("H") else 0.5
+        assert s.touchdown_ratio[k] == r
+        for d in (FORWARD, BACKWARD):
+            assert s.td_nominal[d][k] == pytest.approx(touchdown_position(tables, leg, r, d))
+    lf, lh = robot.leg_names.index("LF"), robot.leg_names.index("LH")
+    assert s.td_nominal[FORWARD][lh] < s.td_nominal[FORWARD][lf]  # less braking asked: further back
+    same = UtilityScheduler(robot, tables, UtilityParams(), 0.25)
+    assert same.td_nominal[FORWARD][lh] == pytest.approx(same.td_nominal[FORWARD][lf])
+
+
 def test_push_recovery_moves_the_foot_to_make_the_impulse_feasible(go1):
     robot, tables = go1
     s = UtilityScheduler(robot, tables, UtilityParams(), 0.25)
@@ -185,3 +202,5 @@ def test_bad_thresholds_are_named():
         UtilityParams(marginal_utility_threshold=1.5)
     with pytest.raises(ParameterError, match="touchdown_ratio"):
         UtilityParams(touchdown_ratio=0.0)
+    with pytest.raises(ParameterError, match="touchdown_ratio_hind"):
+        UtilityParams(touchdown_ratio_hind=-1.0)
