@@ -27,6 +27,7 @@ from fistool.errors import ParameterError
 FloatArray = NDArray[np.float64]
 GRAVITY = 9.81
 _FREE = 1e3  # "unbounded" for rows scaled to O(1)
+FRICTION_PYRAMIDS = ("square", "inscribed")
 
 
 @dataclass(frozen=True)
@@ -43,7 +44,17 @@ class BalanceGains:
         max_xy_error_m: position error is clipped to this, so a pushed robot does not spring back
             hard; the reference follows the robot beyond it.
         kp_att, kd_att: 1/s^2 and 1/s on roll, pitch and yaw.
-        friction_margin: fraction of the friction coefficient the QP may use (inner pyramid).
+        friction_margin: fraction of the friction coefficient the QP may use: the half-width
+            of the square pyramid, or the cone radius the octagon is inscribed in.
+        friction_pyramid: ``"square"`` (``|F_x|, |F_y| <= margin mu F_z``, the usual
+            linearisation; its corners admit ``sqrt(2) margin mu F_z``, beyond the cone, where
+            the QP puts lightly loaded feet, which then slide) or ``"inscribed"`` (an octagon
+            inside the cone: every force it admits sticks). Measured on anymal_c's CoT ramp,
+            front feet were off the ground in 15-28 % of their stance ticks with ``square``
+            and 3.5 % with ``inscribed`` (margin 0.95); but the experiments here were tuned
+            with ``square``, and with ``inscribed`` the ``paper`` suite passes 76/84 rather
+            than 82/84 (injury and leash fall; split walkways and the CoT ramp hold on all
+            seeds), so ``square`` stays the default until the gait is re-tuned.
         fz_min_frac: least normal force of a stance foot, fraction of the weight (keeps a newly
             landed foot pressed down: at 1 % go1's front feet bounced off after touchdown).
         fz_max_frac: largest normal force of one foot, fraction of the weight.
@@ -60,13 +71,20 @@ class BalanceGains:
     kp_att: float = 200.0
     kd_att: float = 30.0
     friction_margin: float = 0.8
+    friction_pyramid: str = "square"
     fz_min_frac: float = 0.05
     fz_max_frac: float = 2.0
     regularization: float = 1e-4
 
     def __post_init__(self) -> None:
+        if self.friction_pyramid not in FRICTION_PYRAMIDS:
+            raise ParameterError(
+                "controller.balance.friction_pyramid",
+                self.friction_pyramid,
+                " or ".join(FRICTION_PYRAMIDS),
+            )
         for k, v in self.__dict__.items():
-            if v is None and k in ("kp_lateral", "kd_lateral"):
+            if k == "friction_pyramid" or (v is None and k in ("kp_lateral", "kd_lateral")):
                 continue
             if not np.isfinite(v) or v < 0:
                 raise ParameterError(f"controller.balance.{k}", v, "a finite number >= 0")
@@ -74,6 +92,22 @@ class BalanceGains:
             raise ParameterError(
                 "controller.balance.friction_margin", self.friction_margin, "in (0, 1]"
             )
+
+
+def friction_pyramid(mu: float, shape: str = "inscribed") -> FloatArray:
+    """Rows ``A`` with ``A F <= 0`` for the linearised friction cone ``|F_t| <= mu F_z``.
+
+    ``"square"``: ``(4, 3)``, ``|F_x|, |F_y| <= mu F_z`` (corners at ``sqrt(2) mu``).
+    ``"inscribed"``: ``(8, 3)``, the octagon with its vertices on the cone, so every force it
+    admits sticks.
+    """
+    if shape == "square":
+        return np.array([[1.0, 0, -mu], [-1.0, 0, -mu], [0, 1.0, -mu], [0, -1.0, -mu]])
+    if shape != "inscribed":
+        raise ParameterError("friction_pyramid", shape, " or ".join(FRICTION_PYRAMIDS))
+    m = mu * math.cos(math.pi / 8)  # face distance of the octagon with vertices on the circle
+    rows = [[math.cos(a), math.sin(a), -m] for a in (k * math.pi / 4 for k in range(8))]
+    return np.array(rows)
 
 
 def skew(r: FloatArray) -> FloatArray:
@@ -118,14 +152,14 @@ class ForceQP:
         n = 3 * n_legs
         nj = len(self.tau_span)
         self.n = n
-        mu_eff = mu * gains.friction_margin
-        # Rows: friction pyramid (4 per leg), then one per joint (torque limits). Normal-force
+        # Rows: friction pyramid (4 or 8 per leg), then one per joint (torque limits). Normal-force
         # limits are simple bounds on the unknowns.
-        cone = np.array([[1, 0, -mu_eff], [-1, 0, -mu_eff], [0, 1, -mu_eff], [0, -1, -mu_eff]])
-        self.n_cone = 4 * n_legs
+        self.cone = friction_pyramid(mu * gains.friction_margin, gains.friction_pyramid)
+        nc = len(self.cone)
+        self.n_cone = nc * n_legs
         self.C = np.zeros((self.n_cone + nj, n))
         for i in range(n_legs):
-            self.C[4 * i : 4 * i + 4, 3 * i : 3 * i + 3] = cone
+            self.C[nc * i : nc * i + nc, 3 * i : 3 * i + 3] = self.cone
         self._torque_factor = (-self.mg / self.tau_span)[:, None]
         # Wrench rows over m g (forces) and m g L (moments), so both weigh alike; the vertical
         # force weighs 3x, so body height is kept when the moments cannot all be met.

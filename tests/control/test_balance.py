@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-from fistool.control.balance import BalanceGains, ForceQP
+from fistool.control.balance import BalanceGains, ForceQP, friction_pyramid
 from fistool.control.controller import Controller
+from fistool.errors import ParameterError
 from fistool.robot import load_robot
 from tests.control.standing import standing_state
 
@@ -19,6 +20,10 @@ def setup():
     s = standing_state(robot)
     c.kin.update(s)
     return robot, c
+
+
+def _qp(robot, c, gains):
+    return ForceQP(robot.mass_kg, robot.mu, gains, 0.2, c.kin.leg_cols, 0.5 * (c.tau_hi - c.tau_lo))
 
 
 def _leg_jacobians(kin):
@@ -46,9 +51,23 @@ def _scipy_reference(qp: ForceQP, wrench, r, J, gravity, lo_t, hi_t, stance):
         if not st:
             cons.append({"type": "eq", "fun": lambda f, i=i: f[3 * i : 3 * i + 3]})
             continue
+        if qp.gains.friction_pyramid == "square":
+            cons += [
+                {"type": "ineq", "fun": lambda f, i=i: mu * f[3 * i + 2] - abs(f[3 * i])},
+                {"type": "ineq", "fun": lambda f, i=i: mu * f[3 * i + 2] - abs(f[3 * i + 1])},
+            ]
+        else:  # the octagon inscribed in the cone: faces at mu cos(22.5 deg) every 45 deg
+            face = mu * np.cos(np.pi / 8)
+            cons += [
+                {
+                    "type": "ineq",
+                    "fun": lambda f, i=i, a=a, face=face: (
+                        face * f[3 * i + 2] - np.cos(a) * f[3 * i] - np.sin(a) * f[3 * i + 1]
+                    ),
+                }
+                for a in np.arange(8) * np.pi / 4
+            ]
         cons += [
-            {"type": "ineq", "fun": lambda f, i=i: mu * f[3 * i + 2] - abs(f[3 * i])},
-            {"type": "ineq", "fun": lambda f, i=i: mu * f[3 * i + 2] - abs(f[3 * i + 1])},
             {"type": "ineq", "fun": lambda f, i=i: f[3 * i + 2] - qp.gains.fz_min_frac * mg},
             {
                 "type": "ineq",
@@ -77,21 +96,24 @@ def _scipy_reference(qp: ForceQP, wrench, r, J, gravity, lo_t, hi_t, stance):
         ((True, True, True, True), [5.0, -3.0, 130.0, 0.5, -1.0, 0.3]),
         ((True, False, False, True), [2.0, 1.0, 125.0, 0.2, 0.4, 0.1]),
         ((True, True, True, False), [0.0, 0.0, 140.0, 3.0, -2.0, 0.0]),
+        ((True, True, True, True), [45.0, 40.0, 120.0, 0.5, -1.0, 0.3]),  # friction binds
     ],
 )
-def test_force_qp_matches_an_independent_solver(setup, stance, wrench):
+@pytest.mark.parametrize("shape", ["square", "inscribed"])
+def test_force_qp_matches_an_independent_solver(setup, stance, wrench, shape):
     robot, c = setup
     kin = c.kin
     wrench = np.array(wrench)
     r = kin.foot_pos - kin.com
-    f = c.qp.solve(wrench, r, kin.J_act, kin.gravity, c.tau_lo, c.tau_hi, tuple(stance))
+    qp = _qp(robot, c, BalanceGains(friction_pyramid=shape))
+    f = qp.solve(wrench, r, kin.J_act, kin.gravity, c.tau_lo, c.tau_hi, tuple(stance))
     ref, ref_cost, cost = _scipy_reference(
-        c.qp, wrench, r, _leg_jacobians(kin), kin.gravity, c.tau_lo, c.tau_hi, stance
+        qp, wrench, r, _leg_jacobians(kin), kin.gravity, c.tau_lo, c.tau_hi, stance
     )
     # Same optimum value; forces may differ along internal (squeezing) forces, which cost
     # almost nothing, so compare the wrench they produce.
     assert cost(f.ravel()) <= ref_cost + 1e-6
-    assert c.qp.solved
+    assert qp.solved
 
     def w(F):
         return np.concatenate([F.sum(0), np.cross(r, F).sum(0)])
@@ -113,6 +135,35 @@ def test_feasible_wrench_is_met_exactly_with_four_feet(setup):
     np.testing.assert_allclose(got, wrench, atol=0.05)
     mu = 0.6 * c.qp.gains.friction_margin
     assert np.all(np.abs(f[:, :2]) <= mu * f[:, 2:3] + 1e-6)
+
+
+def test_inscribed_pyramid_admits_only_forces_that_stick(setup):
+    """Asked for a large diagonal push, the square pyramid puts feet at its corners, beyond
+    the cone ``|F_t| <= mu F_z``; the inscribed octagon keeps them inside and uses most of it."""
+    robot, c = setup
+    kin = c.kin
+    mg = robot.mass_kg * 9.81
+    wrench = np.array([0.6 * mg, 0.6 * mg, mg, 0.0, 0.0, 0.0])
+    args = (kin.foot_pos - kin.com, kin.J_act, kin.gravity, c.tau_lo, c.tau_hi, (True,) * 4)
+    mu = robot.mu * 0.9
+    for shape in ("square", "inscribed"):
+        f = _qp(robot, c, BalanceGains(friction_margin=0.9, friction_pyramid=shape)).solve(
+            wrench, *args
+        )
+        ratio = np.hypot(f[:, 0], f[:, 1]) / f[:, 2]
+        if shape == "square":
+            assert np.all(ratio > robot.mu)  # beyond the simulator's cone: these feet slide
+        else:
+            assert np.all(ratio <= mu + 1e-6)
+            assert np.all(ratio >= mu * np.cos(np.pi / 8) - 1e-6)
+    # The octagon's vertices lie on the cone: its reach over all directions is [mu cos 22.5, mu].
+    rows = friction_pyramid(mu, "inscribed")
+    u = np.stack([np.cos(t := np.linspace(0, 2 * np.pi, 721)), np.sin(t)], axis=1)
+    reach = np.min(-rows[:, 2] / np.clip(u @ rows[:, :2].T, 1e-12, None), axis=1)
+    assert reach.max() == pytest.approx(mu, rel=1e-9)
+    assert reach.min() == pytest.approx(mu * np.cos(np.pi / 8), rel=1e-6)
+    with pytest.raises(ParameterError, match="friction_pyramid"):
+        BalanceGains(friction_pyramid="round")
 
 
 def test_torque_limits_bind(setup):
