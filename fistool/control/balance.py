@@ -27,7 +27,7 @@ from fistool.errors import ParameterError
 FloatArray = NDArray[np.float64]
 GRAVITY = 9.81
 _FREE = 1e3  # "unbounded" for rows scaled to O(1)
-FRICTION_PYRAMIDS = ("square", "inscribed")
+FRICTION_PYRAMIDS = ("square", "inscribed", "clipped")
 
 
 @dataclass(frozen=True)
@@ -46,15 +46,16 @@ class BalanceGains:
         kp_att, kd_att: 1/s^2 and 1/s on roll, pitch and yaw.
         friction_margin: fraction of the friction coefficient the QP may use: the half-width
             of the square pyramid, or the cone radius the octagon is inscribed in.
-        friction_pyramid: ``"square"`` (``|F_x|, |F_y| <= margin mu F_z``, the usual
-            linearisation; its corners admit ``sqrt(2) margin mu F_z``, beyond the cone, where
-            the QP puts lightly loaded feet, which then slide) or ``"inscribed"`` (an octagon
-            inside the cone: every force it admits sticks). Measured on anymal_c's CoT ramp,
-            front feet were off the ground in 15-28 % of their stance ticks with ``square``
-            and 3.5 % with ``inscribed`` (margin 0.95); but the experiments here were tuned
-            with ``square``, and with ``inscribed`` the ``paper`` suite passes 76/84 rather
-            than 82/84 (injury and leash fall; split walkways and the CoT ramp hold on all
-            seeds), so ``square`` stays the default until the gait is re-tuned.
+        friction_pyramid: how the QP linearises the friction cone ``|F_t| <= mu F_z``:
+            ``"clipped"`` (default) the square ``|F_x|, |F_y| <= margin mu F_z`` with its
+            corners cut at the cone itself; ``"square"`` without the cut (the usual
+            linearisation: its corners admit ``sqrt(2) margin mu F_z``, 0.68 F_z against 0.6
+            at margin 0.8, and the QP parks lightly loaded feet there, which then slide:
+            anymal_c's front feet were off the ground in 15-28 % of their stance ticks on the
+            CoT ramp, 3.5 % with the cone respected); ``"inscribed"`` the regular octagon with
+            its vertices at ``margin mu``. With ``"clipped"`` the ``paper`` suite's anymal_c
+            runs all pass (with ``"square"`` its board foot slid off split walkway 1 and it fell
+            on the CoT ramp); ``"inscribed"`` at margin 0.95 passed 76/84.
         fz_min_frac: least normal force of a stance foot, fraction of the weight (keeps a newly
             landed foot pressed down: at 1 % go1's front feet bounced off after touchdown).
         fz_max_frac: largest normal force of one foot, fraction of the weight.
@@ -71,7 +72,7 @@ class BalanceGains:
     kp_att: float = 200.0
     kd_att: float = 30.0
     friction_margin: float = 0.8
-    friction_pyramid: str = "square"
+    friction_pyramid: str = "clipped"
     fz_min_frac: float = 0.05
     fz_max_frac: float = 2.0
     regularization: float = 1e-4
@@ -94,15 +95,29 @@ class BalanceGains:
             )
 
 
-def friction_pyramid(mu: float, shape: str = "inscribed") -> FloatArray:
-    """Rows ``A`` with ``A F <= 0`` for the linearised friction cone ``|F_t| <= mu F_z``.
+def friction_pyramid(
+    mu: float, shape: str = "inscribed", mu_cone: float | None = None
+) -> FloatArray:
+    """Rows ``A`` with ``A F <= 0`` for a linearised friction cone.
 
     ``"square"``: ``(4, 3)``, ``|F_x|, |F_y| <= mu F_z`` (corners at ``sqrt(2) mu``).
-    ``"inscribed"``: ``(8, 3)``, the octagon with its vertices on the cone, so every force it
-    admits sticks.
+    ``"inscribed"``: ``(8, 3)``, the octagon with its vertices on the cone ``|F_t| <= mu F_z``,
+    so every force it admits sticks.
+    ``"clipped"``: ``(8, 3)``, the square with its corners cut where its edges meet the cone
+    ``|F_t| <= mu_cone F_z`` (``mu_cone >= mu``, the true friction coefficient): the same
+    fore-aft and lateral limits as the square, and nothing beyond the cone.
     """
     if shape == "square":
         return np.array([[1.0, 0, -mu], [-1.0, 0, -mu], [0, 1.0, -mu], [0, -1.0, -mu]])
+    if shape == "clipped":
+        R = mu if mu_cone is None else max(mu_cone, mu)
+        side = min(mu, R)
+        cut = (side + math.sqrt(max(R * R - side * side, 0.0))) / math.sqrt(2.0)
+        rows = [
+            [math.cos(a), math.sin(a), -(side if k % 2 == 0 else min(cut, math.sqrt(2) * side))]
+            for k, a in ((k, k * math.pi / 4) for k in range(8))
+        ]
+        return np.array(rows)
     if shape != "inscribed":
         raise ParameterError("friction_pyramid", shape, " or ".join(FRICTION_PYRAMIDS))
     m = mu * math.cos(math.pi / 8)  # face distance of the octagon with vertices on the circle
@@ -154,7 +169,7 @@ class ForceQP:
         self.n = n
         # Rows: friction pyramid (4 or 8 per leg), then one per joint (torque limits). Normal-force
         # limits are simple bounds on the unknowns.
-        self.cone = friction_pyramid(mu * gains.friction_margin, gains.friction_pyramid)
+        self.cone = friction_pyramid(mu * gains.friction_margin, gains.friction_pyramid, mu)
         nc = len(self.cone)
         self.n_cone = nc * n_legs
         self.C = np.zeros((self.n_cone + nj, n))

@@ -51,12 +51,24 @@ def _scipy_reference(qp: ForceQP, wrench, r, J, gravity, lo_t, hi_t, stance):
         if not st:
             cons.append({"type": "eq", "fun": lambda f, i=i: f[3 * i : 3 * i + 3]})
             continue
-        if qp.gains.friction_pyramid == "square":
+        if qp.gains.friction_pyramid in ("square", "clipped"):
             cons += [
                 {"type": "ineq", "fun": lambda f, i=i: mu * f[3 * i + 2] - abs(f[3 * i])},
                 {"type": "ineq", "fun": lambda f, i=i: mu * f[3 * i + 2] - abs(f[3 * i + 1])},
             ]
-        else:  # the octagon inscribed in the cone: faces at mu cos(22.5 deg) every 45 deg
+        if qp.gains.friction_pyramid == "clipped":  # corners cut where the edges meet the cone
+            corner = mu + np.sqrt(0.6**2 - mu**2)
+            cons.append(
+                {
+                    "type": "ineq",
+                    "fun": lambda f, i=i, corner=corner: (
+                        corner * f[3 * i + 2] - abs(f[3 * i]) - abs(f[3 * i + 1])
+                    ),
+                }
+            )
+        elif (
+            qp.gains.friction_pyramid == "inscribed"
+        ):  # the octagon inscribed in the cone: faces at mu cos(22.5 deg) every 45 deg
             face = mu * np.cos(np.pi / 8)
             cons += [
                 {
@@ -99,7 +111,7 @@ def _scipy_reference(qp: ForceQP, wrench, r, J, gravity, lo_t, hi_t, stance):
         ((True, True, True, True), [45.0, 40.0, 120.0, 0.5, -1.0, 0.3]),  # friction binds
     ],
 )
-@pytest.mark.parametrize("shape", ["square", "inscribed"])
+@pytest.mark.parametrize("shape", ["square", "inscribed", "clipped"])
 def test_force_qp_matches_an_independent_solver(setup, stance, wrench, shape):
     robot, c = setup
     kin = c.kin
@@ -164,6 +176,36 @@ def test_inscribed_pyramid_admits_only_forces_that_stick(setup):
     assert reach.min() == pytest.approx(mu * np.cos(np.pi / 8), rel=1e-6)
     with pytest.raises(ParameterError, match="friction_pyramid"):
         BalanceGains(friction_pyramid="round")
+
+
+def test_clipped_pyramid_keeps_the_square_along_the_axes_and_stays_in_the_cone(setup):
+    robot, c = setup
+    side, cone = 0.8 * robot.mu, robot.mu
+    rows = friction_pyramid(side, "clipped", cone)
+    t = np.linspace(0, 2 * np.pi, 2881)
+    u = np.stack([np.cos(t), np.sin(t)], axis=1)
+    reach = np.min(-rows[:, 2] / np.clip(u @ rows[:, :2].T, 1e-12, None), axis=1)
+    assert reach.max() == pytest.approx(cone, rel=1e-4)  # the cut's ends lie on the cone
+    assert reach.max() <= cone + 1e-12
+    assert reach[0] == pytest.approx(side) and reach[720] == pytest.approx(side)  # +x, +y
+    # A QP asked for a large diagonal push uses the cone but never leaves it.
+    kin = c.kin
+    mg = robot.mass_kg * 9.81
+    f = c.qp.solve(
+        np.array([0.6 * mg, 0.6 * mg, mg, 0.0, 0.0, 0.0]),
+        kin.foot_pos - kin.com,
+        kin.J_act,
+        kin.gravity,
+        c.tau_lo,
+        c.tau_hi,
+        (True,) * 4,
+    )
+    assert c.qp.gains.friction_pyramid == "clipped"
+    ratio = np.hypot(f[:, 0], f[:, 1]) / f[:, 2]
+    assert np.all(ratio <= cone + 1e-6) and np.all(ratio > side)
+    # With margin 1/sqrt(2) or less the square lies inside the cone and nothing is cut.
+    small = friction_pyramid(0.4, "clipped", 0.6)
+    np.testing.assert_allclose(small[1::2, 2], -0.4 * np.sqrt(2))
 
 
 def test_torque_limits_bind(setup):
