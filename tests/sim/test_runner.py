@@ -178,7 +178,8 @@ def test_gait_emerges_from_the_marginal_utility_threshold_and_speed(tmp_path, th
     """Fig. 5's direction on go1 (paper geometry: sweep capped at 0.8 hip heights, touchdown
     ratio 0.9): a low U*_bar holds a diagonal partner back at 0.3 m/s (three beats), a high one
     lets the pair go together (trot); at 0.6 m/s both trot. Nothing in the controller names a
-    gait."""
+    gait. With the square friction pyramid, as in ``gait-grid`` (with the clipped one the
+    low-threshold run rolls over at 4.6 s)."""
     from fistool.analysis.report import analyze
     from fistool.log.record import run_and_log
 
@@ -189,6 +190,7 @@ def test_gait_emerges_from_the_marginal_utility_threshold_and_speed(tmp_path, th
         "controller.utility.touchdown_ratio=0.9",
         "controller.utility.sweep_limit_frac=0.8",
         "sensor_noise.joint_pos_rad=0.0001",
+        "controller.balance.friction_pyramid=square",
         f"controller.utility.marginal_utility_threshold={threshold}",
     ]
     log = tmp_path / "ramp.mcap"
