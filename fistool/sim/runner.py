@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import math
 import os
+import signal
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -117,6 +119,28 @@ def prepare_robot(sc: Scenario) -> RobotModel:
     if sc.injury is not None:
         robot = restrict_leg_motion(robot, sc.injury.leg, sc.injury.half_range_rad)
     return robot
+
+
+class _InterruptFlag:
+    """Turns SIGINT into a flag the run loop checks between ticks (main thread only).
+
+    A KeyboardInterrupt raised inside the MCAP writer's chunk builder could leave a chunk half
+    written, and the log then read as unfinished; the flag ends the run at a tick boundary.
+    """
+
+    def __init__(self) -> None:
+        self.raised = False
+        self._previous: Any = None
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._handle)
+
+    def _handle(self, signum: int, frame: object) -> None:
+        self.raised = True
+
+    def restore(self) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
 
 
 class ScenarioRun:
@@ -283,8 +307,12 @@ class ScenarioRun:
         belts = sc.world.belts
         wall0 = time.perf_counter()
         t = 0.0
+        stop = _InterruptFlag()
         try:
             for tick in range(n_ticks):
+                if stop.raised:  # Ctrl-C: end between ticks, never inside a log write
+                    summary.interrupted = True
+                    break
                 t = d.time
                 contact, force, surface, bad = self.contacts()
                 for k in range(n_legs):
@@ -369,6 +397,8 @@ class ScenarioRun:
         except KeyboardInterrupt:
             summary.interrupted = True
             t = d.time
+        finally:
+            stop.restore()
         summary.duration_s = float(t)
         summary.distance_m = distance
         summary.mean_speed_mps = distance / t if t > 0 else 0.0
