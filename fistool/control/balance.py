@@ -45,7 +45,7 @@ class BalanceGains:
             hard; the reference follows the robot beyond it.
         kp_att, kd_att: 1/s^2 and 1/s on roll, pitch and yaw.
         friction_margin: fraction of the friction coefficient the QP may use: the half-width
-            of the square pyramid, or the cone radius the octagon is inscribed in.
+            of the square (and clipped) pyramid, or the radius the octagon is inscribed in.
         friction_pyramid: how the QP linearises the friction cone ``|F_t| <= mu F_z``:
             ``"clipped"`` (default) the square ``|F_x|, |F_y| <= margin mu F_z`` with its
             corners cut at the cone itself; ``"square"`` without the cut (the usual
@@ -95,26 +95,25 @@ class BalanceGains:
             )
 
 
-def friction_pyramid(
-    mu: float, shape: str = "inscribed", mu_cone: float | None = None
-) -> FloatArray:
+def friction_pyramid(mu: float, shape: str, mu_cone: float | None = None) -> FloatArray:
     """Rows ``A`` with ``A F <= 0`` for a linearised friction cone.
 
     ``"square"``: ``(4, 3)``, ``|F_x|, |F_y| <= mu F_z`` (corners at ``sqrt(2) mu``).
     ``"inscribed"``: ``(8, 3)``, the octagon with its vertices on the cone ``|F_t| <= mu F_z``,
     so every force it admits sticks.
     ``"clipped"``: ``(8, 3)``, the square with its corners cut where its edges meet the cone
-    ``|F_t| <= mu_cone F_z`` (``mu_cone >= mu``, the true friction coefficient): the same
+    ``|F_t| <= mu_cone F_z`` (the true friction coefficient, default ``mu``): the same
     fore-aft and lateral limits as the square, and nothing beyond the cone.
     """
     if shape == "square":
         return np.array([[1.0, 0, -mu], [-1.0, 0, -mu], [0, 1.0, -mu], [0, -1.0, -mu]])
     if shape == "clipped":
         R = mu if mu_cone is None else max(mu_cone, mu)
-        side = min(mu, R)
-        cut = (side + math.sqrt(max(R * R - side * side, 0.0))) / math.sqrt(2.0)
+        # Diagonal face through the points where the edges |F_x| = mu meet the circle R (no cut
+        # when the whole square lies inside it).
+        cut = min((mu + math.sqrt(R * R - mu * mu)) / math.sqrt(2.0), math.sqrt(2.0) * mu)
         rows = [
-            [math.cos(a), math.sin(a), -(side if k % 2 == 0 else min(cut, math.sqrt(2) * side))]
+            [math.cos(a), math.sin(a), -(mu if k % 2 == 0 else cut)]
             for k, a in ((k, k * math.pi / 4) for k in range(8))
         ]
         return np.array(rows)
@@ -169,12 +168,12 @@ class ForceQP:
         self.n = n
         # Rows: friction pyramid (4 or 8 per leg), then one per joint (torque limits). Normal-force
         # limits are simple bounds on the unknowns.
-        self.cone = friction_pyramid(mu * gains.friction_margin, gains.friction_pyramid, mu)
-        nc = len(self.cone)
+        cone = friction_pyramid(mu * gains.friction_margin, gains.friction_pyramid, mu)
+        nc = len(cone)
         self.n_cone = nc * n_legs
         self.C = np.zeros((self.n_cone + nj, n))
         for i in range(n_legs):
-            self.C[nc * i : nc * i + nc, 3 * i : 3 * i + 3] = self.cone
+            self.C[nc * i : nc * i + nc, 3 * i : 3 * i + 3] = cone
         self._torque_factor = (-self.mg / self.tau_span)[:, None]
         # Wrench rows over m g (forces) and m g L (moments), so both weigh alike; the vertical
         # force weighs 3x, so body height is kept when the moments cannot all be met.
