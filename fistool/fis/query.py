@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -47,6 +48,104 @@ def _cum(M: FloatArray, axis: int, forward: bool) -> FloatArray:
     return np.flip(np.cumsum(np.flip(M, axis=axis), axis=axis), axis=axis)
 
 
+# --- compiled per-tick kernels ------------------------------------------------------------------
+# The per-tick path runs 500 times a second inside the controller on 4-6 legs, where numpy's
+# per-call overhead (~1 us) dominates and Python floats cost ~100 ns an operation: numba compiles
+# these (cached on disk, so a process pays the compilation once per install). The FISQuery methods
+# below are their Python interface; the scheduler's compiled tick calls them directly.
+
+
+@numba.njit(cache=True)
+def table_row(
+    x0: FloatArray, delta: FloatArray, N: int, L: int, l: int, x: float, d: int
+) -> tuple[int, float]:
+    """Lower row of leg ``l``'s table in sweep direction ``d`` for a foot at ``x`` (m, relative
+    to the hip), and the fraction toward the next node; clamped to the sweep."""
+    top = N - 1.0
+    f = (x - x0[l]) / delta[l]
+    f = 0.0 if f < 0.0 else (top if f > top else f)
+    i = int(f) if f < top else N - 2
+    return (d * L + l) * N + i, f - i
+
+
+@numba.njit(cache=True)
+def utilities_kernel(
+    C: FloatArray,
+    x0: FloatArray,
+    delta: FloatArray,
+    N: int,
+    stance: NDArray[np.bool_],
+    x: FloatArray,
+    touchdown_x: FloatArray,
+    direction: NDArray[np.int64],
+    dt: FloatArray,
+    U: FloatArray,
+    Us: FloatArray,
+) -> float:
+    """U and U* of the stance legs into ``U``, ``Us`` (NaN elsewhere); returns the combined area.
+
+    Arguments as :meth:`FISQuery.evaluate`, all ``(L,)``; ``C`` the cumulative mixed-area table.
+    """
+    L = len(stance)
+    legs = np.flatnonzero(stance)
+    S = len(legs)
+    U[:] = np.nan
+    Us[:] = np.nan
+    if S == 0:
+        return 0.0
+    R = np.empty(2 * S, dtype=np.int64)
+    w = np.empty(2 * S)
+    for k in range(S):
+        l = legs[k]
+        r, t = table_row(x0, delta, N, L, l, x[l], direction[l])
+        R[k], R[S + k] = r, r + 1
+        w[S + k] = t * dt[l]
+        w[k] = dt[l] - w[S + k]
+    wy = np.empty(2 * S)  # each row's share of w^T C w
+    total = 0.0
+    for i in range(2 * S):
+        acc = 0.0
+        for j in range(2 * S):
+            acc += C[R[i], R[j]] * w[j]
+        wy[i] = w[i] * acc
+        total += wy[i]
+    for k in range(S):
+        l = legs[k]
+        a, b, r = w[k], w[S + k], R[k]
+        own = a * a * C[r, r] + 2.0 * a * b * C[r, r + 1] + b * b * C[r + 1, r + 1]
+        Us[l] = 1.0 - (total - 2.0 * (wy[k] + wy[S + k]) + own) / total if total > 0 else 0.0
+        r0, t0 = table_row(x0, delta, N, L, l, touchdown_x[l], direction[l])
+        ref = (
+            (1 - t0) ** 2 * C[r0, r0]
+            + 2 * (1 - t0) * t0 * C[r0, r0 + 1]
+            + t0 * t0 * C[r0 + 1, r0 + 1]
+        )  # A(P_l(x_touchdown))
+        U[l] = own / (dt[l] * dt[l]) / ref if ref > 0 else 0.0
+    return total
+
+
+@numba.njit(cache=True)
+def support_sum_kernel(
+    H: FloatArray,
+    x0: FloatArray,
+    delta: FloatArray,
+    N: int,
+    L: int,
+    legs: NDArray[np.int64],
+    x: FloatArray,
+    weight: FloatArray,
+    direction: int,
+    out: FloatArray,
+) -> None:
+    """Add the support values of ``sum w pFIS_l(x)`` over the entries to ``out`` (``(K,)``, N s)."""
+    K = H.shape[1]
+    for e in range(len(legs)):
+        r, f = table_row(x0, delta, N, L, legs[e], x[e], direction)
+        a, b = weight[e] * (1.0 - f), weight[e] * f
+        for j in range(K):
+            out[j] += a * H[r, j] + b * H[r + 1, j]
+
+
 class FISQuery:
     """Fast per-tick queries on 2D tables.
 
@@ -73,17 +172,6 @@ class FISQuery:
         self.normals = np.array(tables.normals)
         self.x0 = np.array(tables.x[:, 0])
         self.delta = np.array(tables.spacing_m)
-        self._C = self.C.tolist()
-        self._x0 = self.x0.tolist()
-        self._delta = self.delta.tolist()
-        self._top = N - 1.0
-
-    def _row(self, l: int, x: float, d: int) -> tuple[int, float]:
-        """Scalar :meth:`rows` for one leg, in Python floats (the per-tick path)."""
-        f = (x - self._x0[l]) / self._delta[l]
-        f = 0.0 if f < 0.0 else (self._top if f > self._top else f)
-        i = int(f) if f < self._top else self.N - 2
-        return (d * self.L + l) * self.N + i, f - i
 
     def rows(
         self, legs: NDArray[np.int64], x: FloatArray, direction: NDArray[np.int64]
@@ -120,17 +208,14 @@ class FISQuery:
         """``(K,)`` support values of ``sum w * pFIS_l(x)`` over ``(leg, x, w)`` entries, N s.
 
         Weights may be negative (a FIS from ``x_a`` to ``x_b`` is ``dt (P(x_a) - P(x_b))`` in
-        support values). The per-tick form of :meth:`support`: Python floats, one gather.
+        support values).
         """
-        rows: list[int] = []
-        w_lo: list[float] = []
-        w_hi: list[float] = []
-        for l, x, w in entries:
-            r, f = self._row(l, x, direction)
-            rows.append(r)
-            w_hi.append(w * f)
-            w_lo.append(w - w * f)
-        return np.dot(w_lo + w_hi, self.H[rows + [r + 1 for r in rows]])
+        legs = np.array([e[0] for e in entries], dtype=np.int64)
+        x = np.array([e[1] for e in entries], dtype=float)
+        w = np.array([e[2] for e in entries], dtype=float)
+        out = np.zeros(self.H.shape[1])
+        support_sum_kernel(self.H, self.x0, self.delta, self.N, self.L, legs, x, w, direction, out)
+        return out
 
     def margin(
         self,
@@ -162,58 +247,20 @@ class FISQuery:
             dt: FIS time scale ``delta / v_mean`` per leg (or one for all), s.
             impulse: ``(2,)`` desired total impulse (Fx, Fz), N s.
         """
-        # This runs every control tick: scalar work stays in Python floats, and the tables are
-        # touched by one fancy-index gather each (numpy's per-call cost dominates at this size).
         L = self.L
-        U = [float("nan")] * L
-        Us = [float("nan")] * L
-        legs = [l for l, on in enumerate(stance.tolist()) if on]
-        S = len(legs)
-        if S == 0:
-            nan = np.array(U)
-            return QueryResult(nan, nan.copy(), None if impulse is None else False, None, 0.0)
-        xs, tds = np.asarray(x).tolist(), np.asarray(touchdown_x).tolist()
-        ds = np.asarray(direction).tolist()
-        ss = np.asarray(dt, dtype=float).tolist()
-        if not isinstance(ds, list):
-            ds = [ds] * L
-        if not isinstance(ss, list):
-            ss = [ss] * L
-        rows: list[int] = []
-        rows0: list[int] = []
-        w_lo: list[float] = []
-        w_hi: list[float] = []
-        t0s: list[float] = []
-        for l in legs:
-            r, t = self._row(l, xs[l], ds[l])
-            rows.append(r)
-            w_hi.append(t * ss[l])
-            w_lo.append(ss[l] - w_hi[-1])
-            r, t = self._row(l, tds[l], ds[l])
-            rows0.append(r)
-            t0s.append(t)
-        C = self._C
-        R = np.array(rows + [r + 1 for r in rows])
-        w = np.array(w_lo + w_hi)
-        wy = w * (self.C[R[:, None], R] @ w)  # each row's share of w^T C w
-        total = float(wy.sum())
-        c = wy.tolist()
-        for k, l in enumerate(legs):
-            a, b = w_lo[k], w_hi[k]
-            r = rows[k]
-            own = a * a * C[r][r] + 2.0 * a * b * C[r][r + 1] + b * b * C[r + 1][r + 1]
-            Us[l] = 1.0 - (total - 2.0 * (c[k] + c[S + k]) + own) / total if total > 0 else 0.0
-            t0, r0 = t0s[k], rows0[k]
-            ref = (
-                (1 - t0) ** 2 * C[r0][r0]
-                + 2 * (1 - t0) * t0 * C[r0][r0 + 1]
-                + t0 * t0 * C[r0 + 1][r0 + 1]
-            )  # A(P_l(x_touchdown))
-            U[l] = own / (ss[l] * ss[l]) / ref if ref > 0 else 0.0
+        st = np.ascontiguousarray(stance, dtype=np.bool_)
+        xs = np.ascontiguousarray(x, dtype=float)
+        tds = np.ascontiguousarray(touchdown_x, dtype=float)
+        ds = np.ascontiguousarray(np.broadcast_to(direction, (L,)), dtype=np.int64)
+        ss = np.ascontiguousarray(np.broadcast_to(np.asarray(dt, dtype=float), (L,)))
+        U, Us = np.empty(L), np.empty(L)
+        total = utilities_kernel(self.C, self.x0, self.delta, self.N, st, xs, tds, ds, ss, U, Us)
+        if not st.any():
+            return QueryResult(U, Us, None if impulse is None else False, None, 0.0)
         inside, margin = None, None
         if impulse is not None:
-            h = np.dot(w, self.H[R])
-            h -= np.dot(self.normals, impulse)
-            margin = float(h.min())
+            legs = np.flatnonzero(st)
+            h = self.support(legs, xs[legs], ds[legs], ss[legs])
+            margin = float(np.min(h - self.normals @ np.asarray(impulse, dtype=float)))
             inside = margin >= 0
-        return QueryResult(np.array(U), np.array(Us), inside, margin, total)
+        return QueryResult(U, Us, inside, margin, total)
