@@ -25,7 +25,11 @@ def _ctx(robot, foot_x, modes, t, since, v=0.3):  # noqa: ANN001, ANN202
     feet[:, 0] += foot_x
     feet[:, 2] = 0.0
     kin = SimpleNamespace(
-        R_list=np.eye(3).tolist(), R=np.eye(3), foot_pos=feet, hip_pos=hips, robot=robot
+        R_list=np.eye(3).tolist(),
+        R=np.eye(3),
+        foot_pos=feet,
+        hip_pos=hips,
+        robot=robot,
     )
     s = RobotState(
         t,
@@ -65,6 +69,11 @@ def main() -> None:
         # A touchdown every 150 ticks (0.3 s), as in walking: a stance's constants are reused.
         t = 1.0 + i * 0.002
         ctxs.append(_ctx(robot, rng.uniform(-0.1, 0.1, 4), modes, t, 1.0 + (i // 150) * 0.3))
+    for c in ctxs[:4]:  # compiled kernels: load (or compile) them before timing
+        sched.liftoffs(c)
+        for k, st in enumerate(c.legs):
+            if st.mode == SWING:
+                sched.touchdown_target(c, k)
     t0 = time.perf_counter()
     for c in ctxs:
         sched.liftoffs(c)

@@ -4,7 +4,8 @@ Stance legs share the body wrench through :class:`~fistool.control.balance.Force
 legs track :func:`~fistool.control.swing.swing_reference` with Cartesian PD plus gravity
 feed-forward; a :class:`~fistool.control.gait.GaitScheduler` decides lift-offs and touchdown
 targets. A swing ends at foot contact after half its nominal time (early contact), or, when the
-ground is lower than expected, after the foot has reached down for a further half swing.
+ground is lower than expected, after the foot has reached down for a further half swing (that
+stance is marked not yet ``landed`` until the foot finds the ground).
 It never touches the simulator: it could run on hardware with a state estimator in front.
 """
 
@@ -230,6 +231,9 @@ class Controller:
                 phase = (t - st.since_s) / T
                 if (contact[k] and phase > self.p.early_contact_phase) or phase > 1.5:
                     st.mode, st.since_s, st.steps = STANCE, t, st.steps + 1
+                    st.landed = contact[k]
+            elif contact[k]:
+                st.landed = True
         for k in self.scheduler.liftoffs(ctx):
             st = self.legs[k]
             if st.mode == STANCE:

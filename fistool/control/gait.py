@@ -31,6 +31,8 @@ class LegStatus:
         target: ``(3,)`` current touchdown target, world, m.
         steps: completed swings.
         plant: the swing was cut short (workspace rule): land straight down.
+        landed: the foot has touched the ground since this stance began (a swing that ran out
+            of time without contact ends in a stance that does not yet carry the body).
     """
 
     mode: str = STANCE
@@ -39,6 +41,7 @@ class LegStatus:
     target: FloatArray = field(default_factory=lambda: np.zeros(3))
     steps: int = 0
     plant: bool = False
+    landed: bool = True
 
 
 @dataclass

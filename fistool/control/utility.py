@@ -20,7 +20,12 @@ Push recovery (Sec. III-C, Fig. 3): the recovery impulse ``(m (v_cmd - v), m g T
 horizon ``T_h`` until the next swing onset must lie in the combined FIS of the stance legs over
 that horizon plus the swing leg's from its touchdown; the touchdown is the feasible node
 closest to nominal (with a margin), re-planned every tick (N-step recovery). Lateral placement
-follows the capture point.
+follows the capture point, limited so the legs never cross.
+
+A stance leg counts as support once its foot has touched the ground (a swing that ran out of
+time ends in a stance still reaching down). The per-tick work is compiled with numba (one
+kernel for swing onset, one for a touchdown), on state kept in arrays by the scheduler object:
+``benchmarks/bench_utility.py`` measures it against the explicit Minkowski sums.
 """
 
 from __future__ import annotations
@@ -28,13 +33,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from fistool.control.gait import GaitContext
 from fistool.control.state import STANCE, SWING
 from fistool.errors import ParameterError
-from fistool.fis.query import FISQuery
+from fistool.fis.query import FISQuery, table_row, utilities_kernel
 from fistool.fis.sets import BACKWARD, FORWARD
 from fistool.fis.tables import FISTables
 from fistool.fis.utility import touchdown_position
@@ -90,7 +96,10 @@ class UtilityParams:
         recovery_margin_frac: required distance of the recovery impulse inside the FIS, as a
             fraction of the weight impulse ``m g T_h``.
         max_horizon_s: longest recovery horizon.
-        capture_point_gain: lateral step ``gain (v_y - v_cmd_y) sqrt(h/g)``.
+        lateral_step_in_frac, lateral_step_out_frac: the capture-point step is limited to these
+            fractions of the stance half-width toward and away from the body's centre line (an
+            unlimited inward step crossed anymal_c's legs at a sideways speed of 0.5 m/s: its
+            right front foot landed 0.2 m left of its hip, and the robot fell).
         sagittal_feedback_gain: the same capture-point term added fore-aft to the FIS
             touchdown (0 is the paper's pure FIS placement, which let the body run away over its
             feet within a few steps in these simulations; the recovery rule alone did not catch
@@ -111,9 +120,14 @@ class UtilityParams:
     recovery_margin_frac: float = 0.05
     max_horizon_s: float = 0.6
     capture_point_gain: float = 1.0
+    lateral_step_in_frac: float = 0.5
+    lateral_step_out_frac: float = 1.0
     sagittal_feedback_gain: float = 1.0
 
     def __post_init__(self) -> None:
+        for name in ("lateral_step_in_frac", "lateral_step_out_frac"):
+            if not getattr(self, name) >= 0:
+                raise ParameterError(f"controller.utility.{name}", getattr(self, name), ">= 0")
         for name in ("utility_threshold", "marginal_utility_threshold"):
             v = getattr(self, name)
             if not 0 <= v <= 1:
@@ -132,8 +146,410 @@ class UtilityParams:
             raise ParameterError("controller.utility.min_speed_mps", self.min_speed_mps, "> 0")
 
 
+# Indices into the packed arrays the compiled tick shares with the scheduler object.
+# Parameters (float):
+P_U_BAR, P_US_BAR, P_MIN_SPEED, P_HYST, P_FILTER_HZ, P_HALF_WIDTH, P_SWING_TIME = range(7)
+P_RECOVERY, P_REC_MARGIN, P_MAX_HORIZON, P_CP_GAIN, P_SAG_GAIN = range(7, 12)
+P_STEP_IN, P_STEP_OUT, P_MASS, P_HEIGHT = range(12, 16)
+# Scalar state (float): filtered speed, last tick time (NaN before the first), sweep direction,
+# FIS time scale of the first leg, heading cos/sin.
+S_V_REL, S_T_LAST, S_DIRECTION, S_DT, S_COS, S_SIN = range(6)
+# Per-leg recovery record (float), logged as ``recovery.*``.
+RECOVERY_FIELDS = (
+    "impulse_x_Ns",
+    "impulse_z_Ns",
+    "horizon_s",
+    "feasible",
+    "margin_Ns",
+    "nominal_x_m",
+    "touchdown_x_m",
+)
+
+
+@numba.njit(cache=True)
+def _liftoffs_tick(
+    C: FloatArray,
+    x0t: FloatArray,
+    deltat: FloatArray,
+    N: int,
+    tl: NDArray[np.int64],
+    x_min: FloatArray,
+    x_max: FloatArray,
+    margin_x: FloatArray,
+    delta: FloatArray,
+    neighbours: NDArray[np.int64],
+    prm: FloatArray,
+    st: FloatArray,
+    since_ref: FloatArray,
+    td_x: FloatArray,
+    x: FloatArray,
+    U: FloatArray,
+    Us: FloatArray,
+    rule: NDArray[np.int64],
+    plants: NDArray[np.bool_],
+    swing_dir: NDArray[np.int64],
+    t: float,
+    R: FloatArray,
+    foot_pos: FloatArray,
+    hip_pos: FloatArray,
+    base_vel: FloatArray,
+    surface_vel: FloatArray,
+    swing: NDArray[np.bool_],
+    landed: NDArray[np.bool_],
+    since_s: FloatArray,
+    out: NDArray[np.int64],
+) -> int:
+    """One tick of swing onset (the four layers); the legs to lift go to
+    ``out`` in order, their count is returned. State arrays are updated in place."""
+    n = len(tl)
+    L = len(x0t)
+    # Heading, foot x over each hip, the body's filtered speed over its feet, sweep direction.
+    nrm = math.hypot(R[0, 0], R[1, 0])
+    if nrm == 0:
+        nrm = 1.0
+    c, sn = R[0, 0] / nrm, R[1, 0] / nrm
+    st[S_COS], st[S_SIN] = c, sn
+    # A stance leg whose foot has not found the ground yet (its swing ran out of time) is no
+    # support: it neither counts in U* nor lets its neighbours lift (layer 3), else a diagonal
+    # pair lifts over a foot still reaching down and the body has one leg left.
+    stance = np.empty(n, dtype=np.bool_)
+    for k in range(n):
+        x[k] = c * (foot_pos[k, 0] - hip_pos[k, 0]) + sn * (foot_pos[k, 1] - hip_pos[k, 1])
+        stance[k] = (not swing[k]) and landed[k]
+        # U's reference: the foot where it first carries the body in this stance.
+        if stance[k] and since_s[k] != since_ref[k]:
+            since_ref[k] = since_s[k]
+            td_x[k] = x[k]
+    v_now = c * (base_vel[0] - surface_vel[0]) + sn * (base_vel[1] - surface_vel[1])
+    if math.isnan(st[S_T_LAST]):
+        st[S_V_REL] = v_now
+    else:
+        a = 1.0 - math.exp(-2.0 * math.pi * prm[P_FILTER_HZ] * max(t - st[S_T_LAST], 0.0))
+        st[S_V_REL] += a * (v_now - st[S_V_REL])
+    st[S_T_LAST] = t
+    direction = int(st[S_DIRECTION])
+    if direction == 0 and st[S_V_REL] < -prm[P_HYST]:
+        direction = 1
+    elif direction == 1 and st[S_V_REL] > prm[P_HYST]:
+        direction = 0
+    st[S_DIRECTION] = direction
+    v = max(abs(st[S_V_REL]), prm[P_MIN_SPEED])
+    st[S_DT] = delta[0] / v
+
+    # U and U* of the stance legs (table leg order).
+    xt, tdt, dtt = np.zeros(L), np.zeros(L), np.ones(L)
+    mask = np.zeros(L, dtype=np.bool_)
+    dirs = np.full(L, direction, dtype=np.int64)
+    for k in range(n):
+        l = tl[k]
+        xt[l], tdt[l], dtt[l], mask[l] = x[k], td_x[k], delta[k] / v, stance[k]
+    Ut, Ust = np.empty(L), np.empty(L)
+    utilities_kernel(C, x0t, deltat, N, mask, xt, tdt, dirs, dtt, Ut, Ust)
+    for k in range(n):
+        U[k], Us[k] = Ut[tl[k]], Ust[tl[k]]
+
+    u_bar = prm[P_U_BAR]
+    swinging = np.empty(n, dtype=np.bool_)
+    near = np.empty(n, dtype=np.bool_)
+    key = np.empty(n)
+    for k in range(n):
+        swinging[k] = not stance[k]
+        plants[k] = False
+        if direction == 0:
+            near[k] = stance[k] and x[k] <= x_min[k] + margin_x[k]
+        else:
+            near[k] = stance[k] and x[k] >= x_max[k] - margin_x[k]
+        key[k] = U[k] if stance[k] else 9.0
+    # Legs at their workspace limit first, then by utility, lowest first (insertion sort, stable:
+    # ties keep the leg order).
+    order = np.arange(n)
+    for i in range(1, n):
+        j = i
+        while j > 0:
+            a, b = order[j], order[j - 1]
+            if (near[a] and not near[b]) or (near[a] == near[b] and key[a] < key[b]):
+                order[j], order[j - 1] = b, a
+                j -= 1
+            else:
+                break
+    n_out = 0
+    for k in order:
+        if not stance[k]:
+            rule[k] = RULE_SWING
+            continue
+        busy = False
+        for j in neighbours[k]:
+            if j >= 0 and swinging[j]:
+                busy = True
+        if near[k]:
+            rule[k] = RULE_WORKSPACE
+            if busy:
+                # Plant the neighbours that are past mid-swing (landing near their target); one
+                # that has just lifted finishes its swing (else all legs thrash).
+                for j in neighbours[k]:
+                    if j >= 0 and swing[j] and t - since_s[j] > 0.5 * prm[P_SWING_TIME]:
+                        plants[j] = True
+                continue
+            out[n_out] = k
+            n_out += 1
+            swinging[k] = True
+            stance[k] = False
+            mask[tl[k]] = False
+            continue
+        if not U[k] < u_bar:
+            rule[k] = RULE_UTILITY_HIGH
+        elif not Us[k] < prm[P_US_BAR]:
+            rule[k] = RULE_MARGINAL_HIGH
+        elif busy:
+            rule[k] = RULE_NEIGHBOUR
+        else:
+            rule[k] = RULE_SWING
+            out[n_out] = k
+            n_out += 1
+            swinging[k] = True
+            # U* depends on who is in stance: once this leg is to swing, the others' U* is that
+            # of the new stance set (else a diagonal partner lifts on a stale U*).
+            stance[k] = False
+            pending = False
+            for j in range(n):
+                if stance[j] and U[j] < u_bar:
+                    pending = True
+            if pending:  # only worth a new query if another leg might lift this tick
+                mask[tl[k]] = False
+                utilities_kernel(C, x0t, deltat, N, mask, xt, tdt, dirs, dtt, Ut, Ust)
+                for j in range(n):
+                    if stance[j]:
+                        Us[j] = Ust[tl[j]]
+    for i in range(n_out):  # a swing keeps the sweep direction it started with
+        swing_dir[out[i]] = direction
+    return n_out
+
+
+@numba.njit(cache=True)
+def _interp(x: float, xp: FloatArray, fp: FloatArray, reverse: bool) -> float:
+    """``np.interp(x, xp, fp)`` for one ``x`` (``xp[::-1], fp[::-1]`` if ``reverse``), clamped
+    to the ends. Written out because numba's np.interp takes 4 s to compile, for a 30-node look-up
+    done once per stance."""
+    n = len(xp)
+    j0, j1 = (n - 1, 0) if reverse else (0, n - 1)
+    if x <= xp[j0]:
+        return fp[j0]
+    if x >= xp[j1]:
+        return fp[j1]
+    for i in range(n - 1):
+        a, b = (n - 1 - i, n - 2 - i) if reverse else (i, i + 1)
+        if x <= xp[b]:
+            span = xp[b] - xp[a]
+            t = (x - xp[a]) / span if span > 0 else 0.0
+            return fp[a] + t * (fp[b] - fp[a])
+    return fp[j1]
+
+
+@numba.njit(cache=True)
+def _liftoff_x(
+    area: FloatArray,
+    xnodes: FloatArray,
+    lo_cache: FloatArray,
+    td_x: FloatArray,
+    u_bar: float,
+    k: int,
+    d: int,
+) -> float:
+    """Foot x where leg k's U reaches U_bar, given its touchdown x (area profile look-up);
+    constant over a stance, so cached on ``(touchdown x, direction)``."""
+    if lo_cache[k, 0] == td_x[k] and lo_cache[k, 1] == d:
+        return lo_cache[k, 2]
+    A = area[d, k]
+    xn = xnodes[k]
+    target = u_bar * _interp(td_x[k], xn, A, False)
+    # Forward, the area grows with x (the foot moves toward smaller x); backward, the reverse.
+    x_lo = _interp(target, A, xn, d != 0)
+    lo_cache[k, 0], lo_cache[k, 1], lo_cache[k, 2] = td_x[k], d, x_lo
+    return x_lo
+
+
+@numba.njit(cache=True)
+def _add_fis(
+    H: FloatArray,
+    x0t: FloatArray,
+    deltat: FloatArray,
+    N: int,
+    l: int,
+    x_from: float,
+    x_to: float,
+    dt: float,
+    d: int,
+    out: FloatArray,
+) -> None:
+    """Add the support values of table leg l's FIS over the sweep from ``x_from`` to ``x_to``,
+    ``dt (P(x_from) - P(x_to))``, to ``out``."""
+    L = len(x0t)
+    r0, f0 = table_row(x0t, deltat, N, L, l, x_from, d)
+    r1, f1 = table_row(x0t, deltat, N, L, l, x_to, d)
+    for j in range(H.shape[1]):
+        out[j] += dt * (
+            (1.0 - f0) * H[r0, j] + f0 * H[r0 + 1, j] - (1.0 - f1) * H[r1, j] - f1 * H[r1 + 1, j]
+        )
+
+
+@numba.njit(cache=True)
+def _touchdown_tick(
+    H: FloatArray,
+    x0t: FloatArray,
+    deltat: FloatArray,
+    N: int,
+    normals: FloatArray,
+    tl: NDArray[np.int64],
+    x_min: FloatArray,
+    x_max: FloatArray,
+    delta: FloatArray,
+    td_nominal: FloatArray,
+    area: FloatArray,
+    xnodes: FloatArray,
+    side: FloatArray,
+    off_y: FloatArray,
+    prm: FloatArray,
+    st: FloatArray,
+    x: FloatArray,
+    td_x: FloatArray,
+    swing_dir: NDArray[np.int64],
+    lo_cache: FloatArray,
+    rec: FloatArray,
+    leg: int,
+    t: float,
+    since_leg: float,
+    liftoff_z: float,
+    base_vel: FloatArray,
+    hip_pos: FloatArray,
+    v_cmd: FloatArray,
+    stance: NDArray[np.bool_],
+    target: FloatArray,
+) -> None:
+    """Touchdown target of swinging ``leg`` (world, into ``target``): the FIS ratio's foot x,
+    moved by the recovery rule if the recovery impulse does not fit, plus the capture point."""
+    g = GRAVITY
+    remaining = max(prm[P_SWING_TIME] - (t - since_leg), 0.0)
+    direction = int(st[S_DIRECTION])
+    d = swing_dir[leg] if swing_dir[leg] >= 0 else direction
+    x_td = td_nominal[d, leg]
+    c, sn = st[S_COS], st[S_SIN]
+    vx, vy = base_vel[0], base_vel[1]
+    vcx, vcy = v_cmd[0], v_cmd[1]
+    if prm[P_RECOVERY] > 0:
+        x_td = _recovery(
+            H, x0t, deltat, N, normals, tl, delta, area, xnodes, prm, st, x, td_x, lo_cache,
+            rec, leg, x_td, remaining, c * (vcx - vx) + sn * (vcy - vy), stance,
+        )  # fmt: skip
+    lat = -sn * (vx - vcx) + c * (vy - vcy)  # velocity error across the heading
+    fwd = c * (vx - vcx) + sn * (vy - vcy)
+    tc = math.sqrt(prm[P_HEIGHT] / g)
+    x_td += prm[P_SAG_GAIN] * fwd * tc
+    x_td = min(max(x_td, x_min[leg]), x_max[leg])
+    step = side[leg] * prm[P_CP_GAIN] * lat * tc
+    hw = prm[P_HALF_WIDTH]
+    y_td = off_y[leg] + side[leg] * min(max(step, -prm[P_STEP_IN] * hw), prm[P_STEP_OUT] * hw)
+    hx = hip_pos[leg, 0] + vx * remaining
+    hy = hip_pos[leg, 1] + vy * remaining
+    target[0] = hx + c * x_td - sn * y_td
+    target[1] = hy + sn * x_td + c * y_td
+    target[2] = liftoff_z
+
+
+@numba.njit(cache=True)
+def _recovery(
+    H: FloatArray,
+    x0t: FloatArray,
+    deltat: FloatArray,
+    N: int,
+    normals: FloatArray,
+    tl: NDArray[np.int64],
+    delta: FloatArray,
+    area: FloatArray,
+    xnodes: FloatArray,
+    prm: FloatArray,
+    st: FloatArray,
+    x: FloatArray,
+    td_x: FloatArray,
+    lo_cache: FloatArray,
+    rec: FloatArray,
+    leg: int,
+    x_nom: float,
+    remaining: float,
+    v_err: float,
+    stance: NDArray[np.bool_],
+) -> float:
+    """Push recovery (Sec. III-C): the feasible touchdown closest to ``x_nom``."""
+    g = GRAVITY
+    d = int(st[S_DIRECTION])
+    v = max(abs(st[S_V_REL]), prm[P_MIN_SPEED])
+    sign = -1.0 if d == 0 else 1.0  # feet move back relative to hips when moving forward
+    n = len(tl)
+    max_h = prm[P_MAX_HORIZON]
+    # Horizon: until the next swing onset, where a stance leg's U will reach U_bar.
+    horizon = max_h
+    for k in range(n):
+        if stance[k]:
+            x_lo = _liftoff_x(area, xnodes, lo_cache, td_x, prm[P_U_BAR], k, d)
+            horizon = min(horizon, abs(x[k] - x_lo) / v)
+    horizon = min(max(horizon, remaining + 0.05), max_h)
+    mass = prm[P_MASS]
+    J0, J1 = mass * v_err, mass * g * horizon
+    dts = delta[leg] / v
+    t_new = max(horizon - remaining, 0.0)
+    # Support of the stance legs' FIS over the horizon, and of the new leg's from the nominal
+    # touchdown (support functions add up), less the impulse's.
+    K = normals.shape[0]
+    h_stance = np.zeros(K)
+    for k in range(n):
+        if stance[k]:
+            _add_fis(H, x0t, deltat, N, tl[k], x[k], x[k] + sign * v * horizon, delta[k] / v, d,
+                     h_stance)  # fmt: skip
+    for j in range(K):
+        h_stance[j] -= normals[j, 0] * J0 + normals[j, 1] * J1
+    h_nom = h_stance.copy()
+    _add_fis(H, x0t, deltat, N, tl[leg], x_nom, x_nom + sign * v * t_new, dts, d, h_nom)
+    m_nom = h_nom.min()
+    need = prm[P_REC_MARGIN] * mass * g * horizon
+    feasible = True
+    x_td, m = x_nom, m_nom
+    if m_nom < need:
+        # Search the swing leg's nodes for the feasible touchdown closest to nominal.
+        best_ok, best_any = -1, 0
+        m_any = -math.inf
+        h = np.empty(K)
+        for i in range(N):
+            xc = xnodes[leg, i]
+            h[:] = h_stance
+            _add_fis(H, x0t, deltat, N, tl[leg], xc, xc + sign * v * t_new, dts, d, h)
+            mi = h.min()
+            if mi > m_any:
+                m_any, best_any = mi, i
+            if mi >= need and (best_ok < 0 or abs(xc - x_nom) < abs(xnodes[leg, best_ok] - x_nom)):
+                best_ok, m = i, mi
+        feasible = best_ok >= 0
+        if not feasible:
+            best_ok, m = best_any, m_any
+        x_td = xnodes[leg, best_ok]
+    r = rec[leg]
+    r[0], r[1], r[2], r[3], r[4], r[5], r[6] = (
+        J0,
+        J1,
+        horizon,
+        1.0 if feasible else 0.0,
+        m,
+        x_nom,
+        x_td,
+    )
+    return x_td
+
+
 class UtilityScheduler:
-    """Swing onset and touchdown from the FIS tables (see the module docstring)."""
+    """Swing onset and touchdown from the FIS tables (see the module docstring).
+
+    The per-tick work runs compiled (:func:`_liftoffs_tick`, :func:`_touchdown_tick`) on state
+    kept in arrays here; the methods are the :class:`~fistool.control.gait.GaitScheduler`
+    interface and the logged terms.
+    """
 
     name = "utility"
 
@@ -143,17 +559,14 @@ class UtilityScheduler:
         self.robot = robot
         self.tables = tables
         self.p = p
-        self.q = FISQuery(tables)
+        q = FISQuery(tables)
         self.swing_time_s = swing_time_s
-        self.n = len(robot.legs)
-        idx = {name: tables.leg_index(name) for name in robot.leg_names}
-        self.tl = [idx[name] for name in robot.leg_names]  # controller leg -> table leg
-        self.x_min = [float(tables.x[l, 0]) for l in self.tl]
-        self.x_max = [float(tables.x[l, -1]) for l in self.tl]
-        self.delta = [float(tables.spacing_m[l]) for l in self.tl]
-        self.margin_x = [
-            p.workspace_margin_frac * (b - a) for a, b in zip(self.x_min, self.x_max, strict=True)
-        ]
+        self.n = n = len(robot.legs)
+        self.tl = np.array([tables.leg_index(name) for name in robot.leg_names], dtype=np.int64)
+        self.x_min = np.array([float(tables.x[l, 0]) for l in self.tl])
+        self.x_max = np.array([float(tables.x[l, -1]) for l in self.tl])
+        self.delta = np.array([float(tables.spacing_m[l]) for l in self.tl])
+        self.margin_x = p.workspace_margin_frac * (self.x_max - self.x_min)
         hip_x = [float(leg.hip_base[0]) for leg in robot.legs]
         mid_x = sum(hip_x) / len(hip_x)
         self.touchdown_ratio = [
@@ -162,300 +575,138 @@ class UtilityScheduler:
             else p.touchdown_ratio
             for x in hip_x
         ]
-        self.td_nominal = [
+        # (2, n): nominal touchdown x per sweep direction and leg, m relative to the hip.
+        self.td_nominal = np.array(
             [
-                touchdown_position(tables, leg, r, d)
-                for leg, r in zip(robot.leg_names, self.touchdown_ratio, strict=True)
+                [
+                    touchdown_position(tables, leg, r, d)
+                    for leg, r in zip(robot.leg_names, self.touchdown_ratio, strict=True)
+                ]
+                for d in (FORWARD, BACKWARD)
             ]
-            for d in (FORWARD, BACKWARD)
-        ]
-        self.neighbours = [[robot.leg_names.index(n) for n in leg.neighbours] for leg in robot.legs]
+        )
+        nb = [[robot.leg_names.index(m) for m in leg.neighbours] for leg in robot.legs]
+        self.neighbours = np.full((n, max(map(len, nb), default=0)), -1, dtype=np.int64)
+        for k, js in enumerate(nb):
+            self.neighbours[k, : len(js)] = js
+        lateral = [leg.hip_base[1] + leg.foot_offset_y for leg in robot.legs]
+        self.half_width = sum(abs(y) for y in lateral) / n
+        self.side = np.array([1.0 if y >= 0 else -1.0 for y in lateral])
+        self.off_y = np.array([leg.foot_offset_y for leg in robot.legs])
         self.mass = robot.mass_kg
         self.h = robot.hip_height_m
-        self.direction = FORWARD
-        self.td_x = [0.0] * self.n  # foot x at each leg's last touchdown (U's reference)
-        self._since = [-1.0] * self.n
-        self._liftoff_cache: list[tuple[tuple[float, int], float] | None] = [None] * self.n
-        self.x = [0.0] * self.n
-        self.U = [float("nan")] * self.n
-        self.Us = [float("nan")] * self.n
-        self.rule = [RULE_NONE] * self.n
-        self.v_rel = 0.0
-        self._t_last: float | None = None
-        self.dt = 0.0
-        self._plants: list[int] = []
-        self._swing_dir: dict[int, int] = {}
-        N = tables.n_nodes
-        self._H = self.q.H.reshape(2, len(tables.legs), N, -1)  # support tables per direction, leg
-        self._x_nodes = [np.asarray(tables.x[l]) for l in self.tl]
-        self._area = [
-            [np.asarray(tables.volume[d, l]) for l in self.tl] for d in (FORWARD, BACKWARD)
-        ]
-        nan = float("nan")
-        self._rec = {
-            k: {
-                "impulse_x_Ns": nan,
-                "impulse_z_Ns": nan,
-                "horizon_s": nan,
-                "feasible": 0,
-                "margin_Ns": nan,
-                "nominal_x_m": nan,
-                "touchdown_x_m": nan,
-            }
-            for k in range(self.n)
-        }
+        # Tables the compiled tick reads.
+        self._C, self._H, self._normals = q.C, q.H, q.normals
+        self._x0t, self._deltat, self._N = q.x0, q.delta, tables.n_nodes
+        self._xnodes = np.array([tables.x[l] for l in self.tl])
+        self._area = np.array([[tables.volume[d, l] for l in self.tl] for d in (FORWARD, BACKWARD)])
+        self._prm = np.array(
+            [
+                p.utility_threshold,
+                p.marginal_utility_threshold,
+                p.min_speed_mps,
+                p.direction_hysteresis_mps,
+                p.speed_filter_hz,
+                self.half_width,
+                swing_time_s,
+                float(p.recovery),
+                p.recovery_margin_frac,
+                p.max_horizon_s,
+                p.capture_point_gain,
+                p.sagittal_feedback_gain,
+                p.lateral_step_in_frac,
+                p.lateral_step_out_frac,
+                self.mass,
+                self.h,
+            ]
+        )
+        # State.
+        self._st = np.array([0.0, math.nan, float(FORWARD), 0.0, 1.0, 0.0])
+        self._since = np.full(n, -1.0)
+        self.td_x = np.zeros(n)  # foot x at each leg's last touchdown (U's reference)
+        self.x = np.zeros(n)
+        self.U = np.full(n, math.nan)
+        self.Us = np.full(n, math.nan)
+        self.rule = np.full(n, RULE_NONE, dtype=np.int64)
+        self._plants = np.zeros(n, dtype=np.bool_)
+        self._swing_dir = np.full(n, -1, dtype=np.int64)
+        self._lo_cache = np.full((n, 3), math.nan)
+        self._rec = np.full((n, len(RECOVERY_FIELDS)), math.nan)
+        self._rec[:, RECOVERY_FIELDS.index("feasible")] = 0.0
+        self._out = np.zeros(n, dtype=np.int64)
+        self._target = np.zeros(3)
 
-    # --- per-tick geometry ------------------------------------------------------------------
-    def _update(self, ctx: GaitContext) -> None:
-        kin, s = ctx.kin, ctx.state
-        R = kin.R_list
-        n = math.hypot(R[0][0], R[1][0]) or 1.0
-        c, sn = R[0][0] / n, R[1][0] / n
-        fp, hp = kin.foot_pos.tolist(), kin.hip_pos.tolist()
-        self.x = [c * (f[0] - h[0]) + sn * (f[1] - h[1]) for f, h in zip(fp, hp, strict=True)]
-        for k, st in enumerate(ctx.legs):
-            if st.mode == STANCE and st.since_s != self._since[k]:
-                self._since[k] = st.since_s
-                self.td_x[k] = self.x[k]
-        vx, vy, _ = s.base_lin_vel.tolist()
-        sx, sy, _ = ctx.surface_vel.tolist()
-        v_now = c * (vx - sx) + sn * (vy - sy)  # body over its stance feet, heading x
-        if self._t_last is None:
-            self.v_rel = v_now
-        else:
-            a = 1.0 - math.exp(
-                -2.0 * math.pi * self.p.speed_filter_hz * max(s.t_s - self._t_last, 0.0)
-            )
-            self.v_rel += a * (v_now - self.v_rel)
-        self._t_last = s.t_s
-        hyst = self.p.direction_hysteresis_mps
-        if self.direction == FORWARD and self.v_rel < -hyst:
-            self.direction = BACKWARD
-        elif self.direction == BACKWARD and self.v_rel > hyst:
-            self.direction = FORWARD
-        self._heading = (c, sn)
+    @property
+    def direction(self) -> int:
+        """Sweep direction of the FIS: 0 forward, 1 backward movement."""
+        return int(self._st[S_DIRECTION])
 
-    def _speed(self) -> float:
-        return max(abs(self.v_rel), self.p.min_speed_mps)
+    @property
+    def v_rel(self) -> float:
+        """The body's low-passed speed over its stance feet along the heading, m/s."""
+        return float(self._st[S_V_REL])
+
+    @property
+    def dt(self) -> float:
+        """FIS time scale ``delta / v`` of the first leg this tick, s."""
+        return float(self._st[S_DT])
+
+    def recovery_record(self, leg: int) -> dict[str, float]:
+        """The last recovery decision for ``leg`` (see ``RECOVERY_FIELDS``)."""
+        return dict(zip(RECOVERY_FIELDS, self._rec[leg].tolist(), strict=True))
 
     # --- GaitScheduler ----------------------------------------------------------------------
     def liftoffs(self, ctx: GaitContext) -> list[int]:
-        self._update(ctx)
-        p = self.p
-        legs = ctx.legs
-        stance = np.array([st.mode == STANCE for st in legs])
-        v = self._speed()
-        dts = [self.delta[k] / v for k in range(self.n)]
-        self.dt = dts[0]
-        xt = np.empty(len(self.tables.legs))
-        tdt = np.empty(len(self.tables.legs))
-        dtt = np.empty(len(self.tables.legs))
-        mask = np.zeros(len(self.tables.legs), dtype=bool)
-        for k, l in enumerate(self.tl):
-            xt[l], tdt[l], dtt[l], mask[l] = self.x[k], self.td_x[k], dts[k], stance[k]
-        res = self.q.evaluate(mask, xt, tdt, self.direction, dtt)
-        U, Us = res.utility.tolist(), res.marginal_utility.tolist()
-        self.U = [U[l] for l in self.tl]
-        self.Us = [Us[l] for l in self.tl]
-        swinging = [st.mode == SWING for st in legs]
-        out: list[int] = []
-        self._plants = []
-        near = [
-            stance[k]
-            and (
-                self.x[k] <= self.x_min[k] + self.margin_x[k]
-                if self.direction == FORWARD
-                else self.x[k] >= self.x_max[k] - self.margin_x[k]
-            )
-            for k in range(self.n)
-        ]
-        order = sorted(range(self.n), key=lambda k: (not near[k], self.U[k] if stance[k] else 9.0))
-        for k in order:
-            if not stance[k]:
-                self.rule[k] = RULE_SWING
-                continue
-            busy = [j for j in self.neighbours[k] if swinging[j]]
-            if near[k]:
-                if busy:
-                    # Plant the neighbours that are past mid-swing (landing near their target);
-                    # one that has just lifted finishes its swing (else all legs thrash).
-                    t = ctx.state.t_s
-                    self._plants += [
-                        j
-                        for j in busy
-                        if legs[j].mode == SWING and t - legs[j].since_s > 0.5 * self.swing_time_s
-                    ]
-                    self.rule[k] = RULE_WORKSPACE
-                    continue
-                self.rule[k] = RULE_WORKSPACE
-                out.append(k)
-                swinging[k] = True
-                stance[k] = False
-                mask[self.tl[k]] = False
-                continue
-            if not self.U[k] < p.utility_threshold:
-                self.rule[k] = RULE_UTILITY_HIGH
-            elif not self.Us[k] < p.marginal_utility_threshold:
-                self.rule[k] = RULE_MARGINAL_HIGH
-            elif busy:
-                self.rule[k] = RULE_NEIGHBOUR
-            else:
-                self.rule[k] = RULE_SWING
-                out.append(k)
-                swinging[k] = True
-                # U* depends on who is in stance: once this leg is to swing, the others' U*
-                # is that of the new stance set (else a diagonal partner lifts on a stale U*).
-                stance[k] = False
-                pending = [
-                    j for j in range(self.n) if stance[j] and self.U[j] < p.utility_threshold
-                ]
-                if pending:  # only worth a new query if another leg might lift this tick
-                    mask[self.tl[k]] = False
-                    Us2 = self.q.evaluate(
-                        mask, xt, tdt, self.direction, dtt
-                    ).marginal_utility.tolist()
-                    self.Us = [Us2[l] if stance[j] else self.Us[j] for j, l in enumerate(self.tl)]
-        for k in out:  # a swing keeps the sweep direction it started with
-            self._swing_dir[k] = self.direction
-        return out
+        kin, s, legs = ctx.kin, ctx.state, ctx.legs
+        swing = np.array([st.mode == SWING for st in legs])
+        landed = np.array([st.landed for st in legs])
+        since = np.array([st.since_s for st in legs])
+        n_out = _liftoffs_tick(
+            self._C, self._x0t, self._deltat, self._N, self.tl, self.x_min, self.x_max,
+            self.margin_x, self.delta, self.neighbours, self._prm, self._st, self._since,
+            self.td_x, self.x, self.U, self.Us, self.rule, self._plants, self._swing_dir,
+            s.t_s, kin.R, kin.foot_pos, kin.hip_pos, s.base_lin_vel, ctx.surface_vel,
+            swing, landed, since, self._out,
+        )  # fmt: skip
+        return self._out[:n_out].tolist()
 
     def plants(self, ctx: GaitContext) -> list[int]:
         """Swinging legs the workspace rule (layer 4) asks to plant now."""
-        return sorted(set(self._plants))
+        return np.flatnonzero(self._plants).tolist()
 
     def touchdown_target(self, ctx: GaitContext, leg: int) -> FloatArray:
-        s, kin = ctx.state, ctx.kin
-        st = ctx.legs[leg]
-        remaining = max(self.swing_time_s - (s.t_s - st.since_s), 0.0)
-        d = self._swing_dir.get(leg, self.direction)
-        x_td = self.td_nominal[d][leg]
-        if self.p.recovery:
-            x_td = self._recovery_touchdown(ctx, leg, x_td, remaining)
-        vx, vy, _ = s.base_lin_vel.tolist()
-        hx, hy, _ = kin.hip_pos[leg].tolist()
-        c, sn = self._heading
-        off_y = self.robot.legs[leg].foot_offset_y
-        # Lateral: capture point (velocity error across the heading).
-        vcx, vcy, _ = ctx.v_cmd_world.tolist()
-        lat = -sn * (vx - vcx) + c * (vy - vcy)
-        fwd = c * (vx - vcx) + sn * (vy - vcy)
-        x_td += self.p.sagittal_feedback_gain * fwd * math.sqrt(self.h / GRAVITY)
-        x_td = min(max(x_td, self.x_min[leg]), self.x_max[leg])
-        y_td = off_y + self.p.capture_point_gain * lat * math.sqrt(self.h / GRAVITY)
-        hx += vx * remaining
-        hy += vy * remaining
-        return np.array(
-            [hx + c * x_td - sn * y_td, hy + sn * x_td + c * y_td, float(st.liftoff_pos[2])]
-        )
-
-    # --- push recovery (Sec. III-C) ---------------------------------------------------------
-    def _support(self, k: int, x: FloatArray, d: int) -> FloatArray:
-        """``(len(x), K)`` support rows of leg k's pFIS at foot positions x (lerp), N."""
-        l = self.tl[k]
-        Hl = self._H[d, l]
-        N = Hl.shape[0]
-        f = np.clip((x - self.x_min[k]) / self.delta[k], 0.0, N - 1.0)
-        i = np.minimum(f.astype(np.int64), N - 2)
-        t = (f - i)[:, None]
-        return Hl[i] * (1.0 - t) + Hl[i + 1] * t
-
-    def _liftoff_x(self, k: int, d: int) -> float:
-        """Foot x where leg k's U reaches U_bar, given its touchdown x (area profile look-up)."""
-        key = (self.td_x[k], d)
-        hit = self._liftoff_cache[k]
-        if hit is not None and hit[0] == key:  # constant over a stance: look it up once
-            return hit[1]
-        x_lo = self._liftoff_x_of(k, d)
-        self._liftoff_cache[k] = (key, x_lo)
-        return x_lo
-
-    def _liftoff_x_of(self, k: int, d: int) -> float:
-        A = self._area[d][k]
-        x = self._x_nodes[k]
-        a_td = float(np.interp(self.td_x[k], x, A))
-        target = self.p.utility_threshold * a_td
-        if d == FORWARD:  # area grows with x: the foot moves toward smaller x
-            return float(np.interp(target, A, x))
-        return float(np.interp(target, A[::-1], x[::-1]))
-
-    def _recovery_touchdown(
-        self, ctx: GaitContext, leg: int, x_nom: float, remaining: float
-    ) -> float:
-        p, d = self.p, self.direction
-        v = self._speed()
-        sign = -1.0 if d == FORWARD else 1.0  # feet move back relative to hips when moving forward
-        legs = ctx.legs
-        stance = [k for k in range(self.n) if legs[k].mode == STANCE]
-        # Horizon: until the next swing onset, where a stance leg's U will reach U_bar.
-        horizon = p.max_horizon_s
-        for k in stance:
-            horizon = min(horizon, abs(self.x[k] - self._liftoff_x(k, d)) / v)
-        horizon = min(max(horizon, remaining + 0.05), p.max_horizon_s)
-        s = ctx.state
-        c, sn = self._heading
-        vx, vy, _ = s.base_lin_vel.tolist()
-        vcx, vcy, _ = ctx.v_cmd_world.tolist()
-        v_err = c * (vcx - vx) + sn * (vcy - vy)
-        J = (self.mass * v_err, self.mass * GRAVITY * horizon)
-        dts = self.delta[leg] / v
-        t_new = max(horizon - remaining, 0.0)
-        # Support of the stance legs' FIS over the horizon, and of the new leg's from the
-        # nominal touchdown: one gather of table rows each (support functions add up).
-        stance_entries = []
-        for k in stance:
-            dk = self.delta[k] / v
-            l = self.tl[k]
-            stance_entries += [(l, self.x[k], dk), (l, self.x[k] + sign * v * horizon, -dk)]
-        l = self.tl[leg]
-        new_entries = [(l, x_nom, dts), (l, x_nom + sign * v * t_new, -dts)]
-        nJ = np.dot(self.q.normals, J)
-        h_stance = self.q.support_sum(stance_entries, d) - nJ
-        h_nom = h_stance + self.q.support_sum(new_entries, d)
-        m_nom = float(h_nom.min())
-        need = p.recovery_margin_frac * self.mass * GRAVITY * horizon
-        if m_nom >= need:
-            x_td, feasible, m = x_nom, True, m_nom
-        else:
-            # Search the swing leg's nodes for the feasible touchdown closest to nominal.
-            xc = self._x_nodes[leg]
-            Hc0 = self._support(leg, xc, d)
-            Hc1 = self._support(leg, xc + sign * v * t_new, d)
-            margin = (h_stance + dts * (Hc0 - Hc1)).min(axis=1)
-            ok = np.flatnonzero(margin >= need)
-            if len(ok):
-                j = int(ok[np.argmin(np.abs(xc[ok] - x_nom))])
-                feasible = True
-            else:
-                j = int(np.argmax(margin))
-                feasible = False
-            x_td, m = float(xc[j]), float(margin[j])
-        self._rec[leg] = {
-            "impulse_x_Ns": J[0],
-            "impulse_z_Ns": J[1],
-            "horizon_s": horizon,
-            "feasible": int(feasible),
-            "margin_Ns": m,
-            "nominal_x_m": x_nom,
-            "touchdown_x_m": x_td,
-        }
-        return x_td
+        s, legs = ctx.state, ctx.legs
+        st = legs[leg]
+        stance = np.array([lg.mode == STANCE and lg.landed for lg in legs])
+        target = np.empty(3)
+        _touchdown_tick(
+            self._H, self._x0t, self._deltat, self._N, self._normals, self.tl, self.x_min,
+            self.x_max, self.delta, self.td_nominal, self._area, self._xnodes, self.side,
+            self.off_y, self._prm, self._st, self.x, self.td_x, self._swing_dir, self._lo_cache,
+            self._rec, leg, s.t_s, st.since_s, float(st.liftoff_pos[2]), s.base_lin_vel,
+            ctx.kin.hip_pos, ctx.v_cmd_world, stance, target,
+        )  # fmt: skip
+        return target
 
     def terms(self) -> dict[str, object]:
         legs = {}
+        U, Us, rule, x, td = (a.tolist() for a in (self.U, self.Us, self.rule, self.x, self.td_x))
         # Always the same shape (NaN where undefined), so the log reads as fixed columns.
         for k, name in enumerate(self.robot.leg_names):
+            rec = self.recovery_record(k)
+            rec["feasible"] = int(rec["feasible"])
             legs[name] = {
-                "utility": self.U[k],
-                "marginal_utility": self.Us[k],
-                "rule": self.rule[k],
-                "x_hip": self.x[k],
-                "touchdown_ref_x": self.td_x[k],
-                "recovery": self._rec[k],
+                "utility": U[k],
+                "marginal_utility": Us[k],
+                "rule": rule[k],
+                "x_hip": x[k],
+                "touchdown_ref_x": td[k],
+                "recovery": rec,
             }
         return {
             "legs": legs,
-            "direction": int(self.direction),
+            "direction": self.direction,
             "v_rel_mps": self.v_rel,
             "dt_s": self.dt,
-            "plants": len(self._plants),
+            "plants": int(self._plants.sum()),
         }

@@ -37,7 +37,11 @@ def _ctx(robot, foot_x, modes=None, v=(0.3, 0.0), t=1.0, since=None, surface=(0.
     feet[:, 1] += [leg.foot_offset_y for leg in robot.legs]
     feet[:, 2] = 0.0
     kin = SimpleNamespace(
-        R_list=np.eye(3).tolist(), R=np.eye(3), foot_pos=feet, hip_pos=hips, robot=robot
+        R_list=np.eye(3).tolist(),
+        R=np.eye(3),
+        foot_pos=feet,
+        hip_pos=hips,
+        robot=robot,
     )
     state = RobotState(
         t,
@@ -88,8 +92,8 @@ def test_low_utility_lifts_a_diagonal_pair_never_neighbours(go1):
     robot, tables = go1
     s = UtilityScheduler(robot, tables, UtilityParams(), 0.25)
     td = s.td_nominal[FORWARD][0]
-    s._since = [0.0] * 4  # touchdowns already seen at the nominal position
-    s.td_x = [td] * 4
+    s._since[:] = 0.0  # touchdowns already seen at the nominal position
+    s.td_x[:] = td
     out, ctx = _settle(s, lambda t: _ctx(robot, np.full(4, -0.2), t=t))
     assert all(u < 0.15 for u in s.U)
     lifted = {robot.leg_names[k] for k in out}
@@ -102,8 +106,8 @@ def test_high_utility_and_marginal_utility_keep_legs_in_stance(go1):
     robot, tables = go1
     s = UtilityScheduler(robot, tables, UtilityParams(marginal_utility_threshold=0.7), 0.25)
     td = s.td_nominal[FORWARD][0]
-    s._since = [0.0] * 4
-    s.td_x = [td] * 4
+    s._since[:] = 0.0
+    s.td_x[:] = td
     _settle(s, lambda t: _ctx(robot, np.full(4, 0.1), t=t))
     assert all(r == RULE_UTILITY_HIGH for r in s.rule)
     # Two diagonal legs in stance, both spent: each is still needed (U* ~ 0.75 > 0.7).
@@ -115,14 +119,55 @@ def test_high_utility_and_marginal_utility_keep_legs_in_stance(go1):
 def test_workspace_limit_plants_neighbours_past_mid_swing(go1):
     robot, tables = go1
     s = UtilityScheduler(robot, tables, UtilityParams(), 0.25)
-    s._since = [0.0] * 4
-    s.td_x = [0.1] * 4
+    s._since[:] = 0.0
+    s.td_x[:] = 0.1
     x = np.array([s.x_min[0] + 0.005, 0.0, 0.0, 0.0])  # LF at its rear limit
     modes = [STANCE, SWING, SWING, STANCE]  # its neighbour RF swings (LH too)
     since = [0.0, 0.85, 0.95, 0.0]  # RF is at phase 0.6 at t = 1.0, LH at 0.2
     out, ctx = _settle(s, lambda t: _ctx(robot, x, modes=modes, t=1.0, since=since), n=5)
     assert s.plants(ctx) == [1]  # RF plants; LH, which just lifted, finishes its swing
     assert 0 not in out
+
+
+def test_a_stance_foot_not_yet_on_the_ground_is_no_support(go1):
+    robot, tables = go1
+    s = UtilityScheduler(robot, tables, UtilityParams(), 0.25)
+    td = s.td_nominal[FORWARD][0]
+    s._since[:] = 0.0
+    s.td_x[:] = td
+
+    def ctx(t, landed):
+        c = _ctx(robot, np.full(4, -0.2), t=t)
+        c.legs[1].landed = landed  # RF's swing ran out of time without contact
+        return c
+
+    out, _ = _settle(s, lambda t: ctx(t, True))
+    assert sorted(out) in ([0, 3], [1, 2])
+    out, _ = _settle(s, lambda t: ctx(t, False))
+    # RF counts as swinging: its neighbours LF and RH stay down, its diagonal partner LH lifts.
+    assert out == [2]
+    assert s.rule[0] == RULE_NEIGHBOUR and 3 not in out and np.isnan(s.U[1])
+
+
+def test_the_capture_point_step_never_crosses_the_legs(go1):
+    robot, tables = go1
+    p = UtilityParams(recovery=False, lateral_step_in_frac=0.5, lateral_step_out_frac=1.0)
+    s = UtilityScheduler(robot, tables, p, 0.25)
+    modes = [SWING, STANCE, STANCE, SWING]
+    hip_y = [leg.hip_base[1] for leg in robot.legs]
+    for vy, k, limit in ((-3.0, 0, -0.5), (3.0, 0, 1.0), (3.0, 3, -0.5), (-3.0, 3, 1.0)):
+        # A large sideways velocity toward (or away from) leg k's side of the body.
+        _settle(s, lambda t, vy=vy: _ctx(robot, np.zeros(4), v=(0.3, vy), modes=modes, t=t))
+        c = _ctx(robot, np.zeros(4), v=(0.3, vy), modes=modes, since=[1.0] * 4, t=1.25)
+        c.state.base_lin_vel[:] = [0.3, vy, 0.0]
+        y = s.touchdown_target(c, k)[1]  # at the swing's end: no hip travel to add
+        off = robot.legs[k].foot_offset_y
+        side = np.sign(hip_y[k] + off)
+        step = side * (y - hip_y[k] - off)
+        assert step == pytest.approx(limit * s.half_width, abs=1e-9)
+    # Inward, the foot stays on its own side of the centre line.
+    lateral = [abs(h + leg.foot_offset_y) for h, leg in zip(hip_y, robot.legs, strict=True)]
+    assert 0.5 * s.half_width < min(lateral)
 
 
 def test_touchdown_follows_the_ratio_and_the_direction(go1):
@@ -178,21 +223,20 @@ def test_push_recovery_moves_the_foot_to_make_the_impulse_feasible(go1):
     robot, tables = go1
     s = UtilityScheduler(robot, tables, UtilityParams(), 0.25)
     _settle(s, lambda t: _ctx(robot, np.zeros(4), v=(0.3, 0.0), t=t))
-    s.td_x = [0.1] * 4
+    s.td_x[:] = 0.1
     modes = [SWING, STANCE, STANCE, SWING]
     calm = _ctx(
         robot, np.array([0.0, 0.05, 0.05, 0.0]), v=(0.3, 0.0), modes=modes, since=[1.0] * 4, t=1.1
     )
     s.touchdown_target(calm, 0)
-    assert s._rec[0]["feasible"] == 1 and s._rec[0]["touchdown_x_m"] == pytest.approx(
-        s._rec[0]["nominal_x_m"]
-    )
+    rec = s.recovery_record(0)
+    assert rec["feasible"] == 1 and rec["touchdown_x_m"] == pytest.approx(rec["nominal_x_m"])
     # A hard forward shove: braking impulse m * 2 m/s must come from the stance legs and the new foot.
     shoved = _ctx(
         robot, np.array([0.0, 0.05, 0.05, 0.0]), v=(2.3, 0.0), modes=modes, since=[1.0] * 4, t=1.1
     )
     s.touchdown_target(shoved, 0)
-    rec = s._rec[0]
+    rec = s.recovery_record(0)
     assert rec["impulse_x_Ns"] == pytest.approx(-robot.mass_kg * 2.3, rel=1e-6)
     assert rec["touchdown_x_m"] != pytest.approx(rec["nominal_x_m"]) or not rec["feasible"]
 
@@ -204,3 +248,20 @@ def test_bad_thresholds_are_named():
         UtilityParams(touchdown_ratio=0.0)
     with pytest.raises(ParameterError, match="touchdown_ratio_hind"):
         UtilityParams(touchdown_ratio_hind=-1.0)
+    with pytest.raises(ParameterError, match="lateral_step_in_frac"):
+        UtilityParams(lateral_step_in_frac=-0.1)
+
+
+def test_the_compiled_table_lookup_matches_numpy_interp():
+    from fistool.control.utility import _interp
+
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        xp = np.cumsum(rng.uniform(0.0, 1.0, 30))  # increasing, with some flat steps below
+        xp[5] = xp[4]
+        fp = rng.normal(size=30)
+        for x in rng.uniform(xp[0] - 1, xp[-1] + 1, 20):
+            assert _interp(x, xp, fp, False) == pytest.approx(np.interp(x, xp, fp))
+            # Reversed tables: a decreasing profile looked up backward, as for backward motion.
+            xr, fr = xp[::-1].copy(), fp[::-1].copy()
+            assert _interp(x, xr, fr, True) == pytest.approx(np.interp(x, xp, fp))
