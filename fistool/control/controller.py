@@ -185,7 +185,7 @@ class Controller:
         """Start from state ``s`` with every foot in stance."""
         self.kin.update(s)
         for k, st in enumerate(self.legs):
-            st.mode, st.since_s, st.steps = STANCE, s.t_s, 0
+            st.mode, st.since_s, st.steps, st.landed = STANCE, s.t_s, 0, True
             st.liftoff_pos = self.kin.foot_pos[k].copy()
             st.target = self.kin.foot_pos[k].copy()
         self._ref_xy = s.base_pos[:2].copy()

@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 from fistool.control.gait import GaitContext
 from fistool.control.state import STANCE, SWING
 from fistool.errors import ParameterError
-from fistool.fis.query import FISQuery, table_row, utilities_kernel
+from fistool.fis.query import FISQuery, add_support, utilities_kernel
 from fistool.fis.sets import BACKWARD, FORWARD
 from fistool.fis.tables import FISTables
 from fistool.fis.utility import touchdown_position
@@ -384,12 +384,8 @@ def _add_fis(
     """Add the support values of table leg l's FIS over the sweep from ``x_from`` to ``x_to``,
     ``dt (P(x_from) - P(x_to))``, to ``out``."""
     L = len(x0t)
-    r0, f0 = table_row(x0t, deltat, N, L, l, x_from, d)
-    r1, f1 = table_row(x0t, deltat, N, L, l, x_to, d)
-    for j in range(H.shape[1]):
-        out[j] += dt * (
-            (1.0 - f0) * H[r0, j] + f0 * H[r0 + 1, j] - (1.0 - f1) * H[r1, j] - f1 * H[r1 + 1, j]
-        )
+    add_support(H, x0t, deltat, N, L, l, x_from, dt, d, out)
+    add_support(H, x0t, deltat, N, L, l, x_to, -dt, d, out)
 
 
 @numba.njit(cache=True)
@@ -513,23 +509,26 @@ def _recovery(
     feasible = True
     x_td, m = x_nom, m_nom
     if m_nom < need:
-        # Search the swing leg's nodes for the feasible touchdown closest to nominal.
-        best_ok, best_any = -1, 0
-        m_any = -math.inf
+        # Search the swing leg's nodes for the feasible touchdown closest to nominal; if none is
+        # feasible, the largest margin, and among nodes that tie on it (a plateau where another
+        # edge of the combined FIS binds) again the one closest to nominal.
+        margin = np.empty(N)
         h = np.empty(K)
         for i in range(N):
             xc = xnodes[leg, i]
             h[:] = h_stance
             _add_fis(H, x0t, deltat, N, tl[leg], xc, xc + sign * v * t_new, dts, d, h)
-            mi = h.min()
-            if mi > m_any:
-                m_any, best_any = mi, i
-            if mi >= need and (best_ok < 0 or abs(xc - x_nom) < abs(xnodes[leg, best_ok] - x_nom)):
-                best_ok, m = i, mi
-        feasible = best_ok >= 0
-        if not feasible:
-            best_ok, m = best_any, m_any
-        x_td = xnodes[leg, best_ok]
+            margin[i] = h.min()
+        m_best = margin.max()
+        feasible = m_best >= need
+        bar = need if feasible else m_best - 1e-9 * (1.0 + abs(m_best))
+        best = -1
+        for i in range(N):
+            if margin[i] >= bar and (
+                best < 0 or abs(xnodes[leg, i] - x_nom) < abs(xnodes[leg, best] - x_nom)
+            ):
+                best = i
+        x_td, m = xnodes[leg, best], margin[best]
     r = rec[leg]
     r[0], r[1], r[2], r[3], r[4], r[5], r[6] = (
         J0,

@@ -125,6 +125,26 @@ def utilities_kernel(
 
 
 @numba.njit(cache=True)
+def add_support(
+    H: FloatArray,
+    x0: FloatArray,
+    delta: FloatArray,
+    N: int,
+    L: int,
+    l: int,
+    x: float,
+    weight: float,
+    direction: int,
+    out: FloatArray,
+) -> None:
+    """Add ``weight`` times the support values of leg ``l``'s pFIS at ``x`` to ``out`` (N s)."""
+    r, f = table_row(x0, delta, N, L, l, x, direction)
+    a, b = weight * (1.0 - f), weight * f
+    for j in range(H.shape[1]):
+        out[j] += a * H[r, j] + b * H[r + 1, j]
+
+
+@numba.njit(cache=True)
 def support_sum_kernel(
     H: FloatArray,
     x0: FloatArray,
@@ -138,12 +158,8 @@ def support_sum_kernel(
     out: FloatArray,
 ) -> None:
     """Add the support values of ``sum w pFIS_l(x)`` over the entries to ``out`` (``(K,)``, N s)."""
-    K = H.shape[1]
     for e in range(len(legs)):
-        r, f = table_row(x0, delta, N, L, legs[e], x[e], direction)
-        a, b = weight[e] * (1.0 - f), weight[e] * f
-        for j in range(K):
-            out[j] += a * H[r, j] + b * H[r + 1, j]
+        add_support(H, x0, delta, N, L, legs[e], x[e], weight[e], direction, out)
 
 
 class FISQuery:
