@@ -265,3 +265,46 @@ def test_the_compiled_table_lookup_matches_numpy_interp():
             # Reversed tables: a decreasing profile looked up backward, as for backward motion.
             xr, fr = xp[::-1].copy(), fp[::-1].copy()
             assert _interp(x, xr, fr, True) == pytest.approx(np.interp(x, xp, fp))
+
+
+def test_the_compiled_kernels_decide_as_their_python_source(go1, monkeypatch):
+    """numba compiles the same source; its typing must not change a decision (integer vs float
+    arithmetic, NaN comparisons): run random ticks through both and compare everything."""
+    import fistool.control.utility as ut
+
+    robot, tables = go1
+    rng = np.random.default_rng(7)
+    ticks = []
+    for i in range(300):
+        modes = [SWING if rng.random() < 0.3 else STANCE for _ in range(4)]
+        ticks.append(
+            (
+                rng.uniform(-0.25, 0.25, 4),
+                modes,
+                (rng.uniform(-0.6, 0.8), rng.uniform(-0.4, 0.4)),
+                1.0 + 0.002 * i,
+                [1.0 + 0.2 * (i // 100)] * 4,
+            )
+        )
+
+    def run():
+        s = UtilityScheduler(robot, tables, UtilityParams(), 0.25)
+        out = []
+        for x, modes, v, t, since in ticks:
+            c = _ctx(robot, x, modes=modes, v=v, t=t, since=since)
+            lifted = s.liftoffs(c)
+            targets = [s.touchdown_target(c, k) for k in range(4) if c.legs[k].mode == SWING]
+            out.append((lifted, s.plants(c), s.rule.copy(), s.U.copy(), s.Us.copy(), targets))
+        return out
+
+    compiled = run()
+    for name in ("_liftoffs_tick", "_touchdown_tick"):
+        monkeypatch.setattr(ut, name, getattr(ut, name).py_func)
+    python = run()
+    assert sum(len(a[0]) for a in compiled) > 20  # lift-offs were decided, not only holds
+    for a, b in zip(compiled, python, strict=True):
+        assert a[0] == b[0] and a[1] == b[1] and (a[2] == b[2]).all()
+        np.testing.assert_allclose(a[3], b[3], atol=1e-12)
+        np.testing.assert_allclose(a[4], b[4], atol=1e-12)
+        for ta, tb in zip(a[5], b[5], strict=True):
+            np.testing.assert_allclose(ta, tb, atol=1e-12)
