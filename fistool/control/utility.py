@@ -559,8 +559,7 @@ class UtilityScheduler:
         self.tables = tables
         self.p = p
         q = FISQuery(tables)
-        self.swing_time_s = swing_time_s
-        self.n = n = len(robot.legs)
+        n = len(robot.legs)
         self.tl = np.array([tables.leg_index(name) for name in robot.leg_names], dtype=np.int64)
         self.x_min = np.array([float(tables.x[l, 0]) for l in self.tl])
         self.x_max = np.array([float(tables.x[l, -1]) for l in self.tl])
@@ -633,7 +632,6 @@ class UtilityScheduler:
         self._rec = np.full((n, len(RECOVERY_FIELDS)), math.nan)
         self._rec[:, RECOVERY_FIELDS.index("feasible")] = 0.0
         self._out = np.zeros(n, dtype=np.int64)
-        self._target = np.zeros(3)
 
     @property
     def direction(self) -> int:
