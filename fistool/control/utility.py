@@ -68,7 +68,11 @@ class UtilityParams:
 
     Attributes:
         utility_threshold: ``U_bar`` (layer 1).
-        marginal_utility_threshold: ``U*_bar`` (layer 2), 0.6-0.8 in the paper.
+        marginal_utility_threshold: ``U*_bar`` (layer 2), 0.6-0.8 in the paper. Where it can
+            act is a property of the robot's FIS (:mod:`fistool.fis.threshold`, printed by
+            ``fistool precompute``): with three legs down a leg at ``U = 0.15`` has U* between
+            0.33 and 0.56 on go1 (0.28-0.61 on anymal_c), so values above that band never
+            delay a lift-off there.
         touchdown_ratio: braking/propelling FIS ratio at touchdown (0.9 in the paper; 0.5 here:
             with 0.9, go1 and anymal_c landed their feet so far ahead (0.19 m and 0.24 m from
             the hip) that they fell within 2-7 s in 5 of 8 treadmill runs, none with 0.5).

@@ -13,6 +13,7 @@ from fistool.fis.sets import (
     volume,
 )
 from fistool.fis.tables import FISParams, FISTables, precompute
+from fistool.fis.threshold import marginal_utility_band
 from fistool.fis.utility import (
     brake_propel_ratio,
     chebyshev_radius,
@@ -39,6 +40,7 @@ __all__ = [
     "ffs_hrep",
     "joint_torques",
     "load_tables",
+    "marginal_utility_band",
     "marginal_utility_explicit",
     "negative_part",
     "positive_part",

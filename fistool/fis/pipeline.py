@@ -8,6 +8,7 @@ from pathlib import Path
 from fistool.fis.io import check_writable, save_tables
 from fistool.fis.summary import format_summary
 from fistool.fis.tables import FISParams, FISTables, precompute
+from fistool.fis.threshold import format_band, marginal_utility_band
 from fistool.robot import load_override, load_robot
 
 
@@ -52,4 +53,9 @@ def run_precompute(
     path = check_writable(Path(out) if out else Path("reports") / model.name / "fis.npz")
     tables = precompute(model, params)
     written = save_tables(tables, path)
-    return PrecomputeResult(tables, written, format_summary(tables), float(tables.meta["seconds"]))  # type: ignore[arg-type]
+    summary = format_summary(tables)
+    if dims == 2 and len(model.legs) > 2:
+        # The thresholds U*_bar can act at are a property of the robot: say them up front.
+        neighbours = {leg.name: leg.neighbours for leg in model.legs}
+        summary += "\n\n" + format_band(marginal_utility_band(tables, neighbours))
+    return PrecomputeResult(tables, written, summary, float(tables.meta["seconds"]))  # type: ignore[arg-type]

@@ -27,7 +27,8 @@ def test_precompute_writes_tables_summary_and_plots(tmp_path: Path) -> None:
     code, text, _ = run("precompute", "go1", "--nodes", "20", "--out", str(out), "--plot")
     assert code == 0, text
     assert out.exists()
-    assert "touchdown x" in text and text.count("\nLF ") == 1
+    assert "touchdown x" in text and text.count("\nLF ") == 2  # the summary and the U* band
+    assert "3 legs, spent" in text and "0.56" in text  # go1's identical legs: 1 - (2/3)^2
     for f in ("ffs_fis_LF.png", "ffs_fis_LF.svg", "utility_ratios.png"):
         assert (out.parent / f).stat().st_size > 1000
 
@@ -49,6 +50,7 @@ def test_precompute_custom_urdf_3d(tmp_path: Path) -> None:
     )
     assert code == 0, err
     assert "3D" in text
+    assert "3 legs, spent" not in text  # U* tables are 2D only
 
 
 def _bad(tmp_path: Path, name: str, text: str) -> str:
