@@ -138,6 +138,8 @@ class Controller:
         sched, stance_time = make_scheduler(robot, self.p)
         self.scheduler = scheduler or sched
         self.stance_time_s = stance_time
+        # What the user should know about these parameters on this robot (the runner prints it).
+        self.notes: list[str] = list(getattr(self.scheduler, "notes", []))
         self.kin = Kinematics(robot)
         n_legs = len(robot.legs)
         hips = np.array([leg.hip_base for leg in robot.legs])

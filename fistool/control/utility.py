@@ -43,6 +43,7 @@ from fistool.errors import ParameterError
 from fistool.fis.query import FISQuery, add_support, utilities_kernel
 from fistool.fis.sets import BACKWARD, FORWARD
 from fistool.fis.tables import FISTables
+from fistool.fis.threshold import marginal_utility_band
 from fistool.fis.utility import touchdown_position
 from fistool.robot.model import RobotModel
 
@@ -636,6 +637,29 @@ class UtilityScheduler:
         self._rec = np.full((n, len(RECOVERY_FIELDS)), math.nan)
         self._rec[:, RECOVERY_FIELDS.index("feasible")] = 0.0
         self._out = np.zeros(n, dtype=np.int64)
+        self.notes = self._threshold_notes()
+
+    def _threshold_notes(self) -> list[str]:
+        """Say so when U*_bar is above every U* layer 2 could see with three legs down."""
+        p, n = self.p, len(self.robot.legs)
+        if n < 3 or not 0 < p.utility_threshold < 1:
+            return []
+        band = marginal_utility_band(
+            self.tables,
+            {leg.name: leg.neighbours for leg in self.robot.legs},
+            p.utility_threshold,
+            p.touchdown_ratio,
+        )
+        lo = min(r["three_fresh"] for r in band.values())
+        hi = max(r["three_spent"] for r in band.values())
+        if not p.marginal_utility_threshold > hi:
+            return []
+        return [
+            f"controller.utility.marginal_utility_threshold {p.marginal_utility_threshold} is "
+            f"above {self.robot.name}'s three-leg U* band ({lo:.2f}-{hi:.2f} at U = "
+            f"{p.utility_threshold}; `fistool precompute {self.robot.name}`): layer 2 will not "
+            "delay a lift-off with three legs down"
+        ]
 
     @property
     def direction(self) -> int:

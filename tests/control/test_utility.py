@@ -308,3 +308,13 @@ def test_the_compiled_kernels_decide_as_their_python_source(go1, monkeypatch):
         np.testing.assert_allclose(a[4], b[4], atol=1e-12)
         for ta, tb in zip(a[5], b[5], strict=True):
             np.testing.assert_allclose(ta, tb, atol=1e-12)
+
+
+def test_a_threshold_above_the_robots_u_star_band_is_reported(go1):
+    # go1's legs are identical: with three legs down a leg at U = 0.15 has U* of at most
+    # 1 - (2/3)^2 = 0.556, so U*_bar 0.7 can never hold it there, and the user is told.
+    robot, tables = go1
+    high = UtilityScheduler(robot, tables, UtilityParams(marginal_utility_threshold=0.7), 0.25)
+    assert len(high.notes) == 1 and "0.56" in high.notes[0] and "go1" in high.notes[0]
+    low = UtilityScheduler(robot, tables, UtilityParams(marginal_utility_threshold=0.5), 0.25)
+    assert low.notes == []
