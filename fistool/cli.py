@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import errno
 import sys
 from pathlib import Path
 
 import click
 
 from fistool.errors import FistoolError
+
+_DISK_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES}
 
 
 class _Group(click.Group):
@@ -18,6 +21,16 @@ class _Group(click.Group):
             return super().invoke(ctx)
         except FistoolError as err:
             click.echo(f"error: {err}", err=True)
+            sys.exit(2)
+        except OSError as err:
+            # The machine, not the input: a full, read-only or forbidden disk while writing
+            # reports or logs (from a suite's worker it arrives without the path).
+            if err.errno not in _DISK_ERRNOS:
+                raise
+            where = f"{err.filename}: " if err.filename else ""
+            click.echo(
+                f"error: {where}{err.strerror}: free space or write elsewhere (--out)", err=True
+            )
             sys.exit(2)
 
 

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from fistool.errors import LogFormatError
 from fistool.log.writer import McapSink, check_log_path
 from fistool.sim.config import to_dict
 from fistool.sim.runner import RunSummary, ScenarioRun
@@ -105,6 +106,13 @@ def run_and_log(
     cb = None if progress is None else (lambda t: progress(t, sc.duration_s))
     try:
         summary = run.run(sink, cb, viewer=viewer, video=video, meta=meta)
+    except OSError as err:
+        # A full or read-only disk mid-run: say where, keep what was flushed.
+        raise LogFormatError(
+            str(path),
+            f"cannot write the log ({err.strerror or err}): free space there or pass --out on "
+            "another disk; the file holds the run up to its last flush",
+        ) from err
     finally:
         sink.abort()  # no-op after finish(); closes the file if the run died
     return LoggedRun(summary, path, sc)

@@ -10,6 +10,7 @@ with a ``summary`` metadata record and MCAP's footer.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 from pathlib import Path
@@ -139,5 +140,8 @@ class McapSink:
             self._finished = True
             try:
                 self._w.flush()
+            except OSError:
+                pass  # e.g. a full disk: what is already written stays readable
             finally:
-                self._f.close()
+                with contextlib.suppress(OSError):
+                    self._f.close()

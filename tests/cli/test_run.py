@@ -91,3 +91,49 @@ def test_bad_inputs_are_one_line_and_exit_2(args: tuple[str, ...], message: str)
 def test_no_scenario_given_is_a_usage_error() -> None:
     code, _, err = run("run", "scenario")
     assert code == 2 and "--list" in err
+
+
+def test_a_full_disk_mid_run_is_one_line_and_keeps_the_log(tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    import errno
+    import warnings
+
+    from fistool.log.writer import McapSink
+
+    real_flush = McapSink.flush
+    calls = {"n": 0}
+
+    def flush(self: McapSink) -> None:
+        calls["n"] += 1
+        if calls["n"] > 1:  # the disk fills after the first flush
+            raise OSError(errno.ENOSPC, "No space left on device")
+        real_flush(self)
+
+    monkeypatch.setattr(McapSink, "flush", flush)
+    out = tmp_path / "full.mcap"
+    code, text, err = run("run", "scenario", "stand", "--set", "duration_s=3", "--out", str(out))
+    assert code == 2
+    errors = [ln for ln in err.splitlines() if ln.startswith("error:")]
+    assert len(errors) == 1 and "No space left on device" in errors[0] and str(out) in errors[0]
+    assert "Traceback" not in err + text
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # an unfinished log is what a killed run leaves
+        log = read_log(out)
+    # The first second was flushed before the disk filled (500 ticks a second).
+    assert log.unfinished and log.summary is None and len(log.messages["/state"]) >= 500
+
+
+def test_a_disk_error_while_writing_a_report_is_one_line(tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    import errno
+
+    import fistool.analysis.report as report
+
+    out = tmp_path / "s.mcap"
+    assert run("run", "scenario", "stand", "--set", "duration_s=0.2", "--out", str(out))[0] == 0
+
+    def full(*args: object, **kwargs: object) -> None:
+        raise OSError(errno.ENOSPC, "No space left on device", str(tmp_path / "r" / "gait.png"))
+
+    monkeypatch.setattr(report, "analyze_log", full)
+    code, _, err = run("analyze", "log", str(out), "--out", str(tmp_path / "r"))
+    assert code == 2
+    assert err.count("\n") == 1 and "gait.png: No space left on device" in err
