@@ -157,6 +157,7 @@ def analyze(
         "segments": seg_rows,
         "recoveries": recs,
         "warnings": caught,
+        "notes": list(summ.get("notes", [])),
     }
     summary = _clean(summary)
     seg_df = (
@@ -335,6 +336,7 @@ def text_summary(s: dict[str, Any]) -> str:
             f"recovery   {r['kind']} at {r['t_s']:.2f} s: peak error {_fmt(r['peak_velocity_error_mps'], 2)} m/s, "
             f"time {_fmt(r['time_s'], 2)} s, steps {r['steps']}, fell {r['fell']}"
         )
+    lines += [f"note       {n}" for n in s.get("notes", [])]
     return "\n".join(lines)
 
 

@@ -181,3 +181,14 @@ def test_bad_suites_fail_before_running(tmp_path: Path, text: str, message: str)
 def test_unknown_suite_name() -> None:
     code, _, err = run("report", "no-such-suite")
     assert code == 2 and "unknown suite" in err
+
+
+def test_the_runs_notes_reach_the_report(tmp_path: Path) -> None:
+    # go1's identical legs cap a three-leg U* at 1 - (2/3)^2: U*_bar 0.7 cannot act there.
+    log = tmp_path / "u.mcap"
+    run_and_log("speed-ramp-mu70", ["duration_s=0.2"], robot="go1", out=log)
+    code, text, err = run("analyze", "log", str(log), "--out", str(tmp_path / "r"), "--no-figures")
+    assert code == 0, err
+    notes = json.loads((tmp_path / "r" / "summary.json").read_text())["notes"]
+    assert len(notes) == 1 and "three-leg U* band (0.32-0.56" in notes[0]
+    assert "note       controller.utility.marginal_utility_threshold 0.7" in text
