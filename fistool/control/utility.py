@@ -72,8 +72,9 @@ class UtilityParams:
         marginal_utility_threshold: ``U*_bar`` (layer 2), 0.6-0.8 in the paper. Where it can
             act is a property of the robot's FIS (:mod:`fistool.fis.threshold`, printed by
             ``fistool precompute``): with three legs down a leg at ``U = 0.15`` has U* between
-            0.33 and 0.56 on go1 (0.28-0.61 on anymal_c), so values above that band never
-            delay a lift-off there.
+            0.33 and 0.56 on go1 (0.28-0.61 on anymal_c) while the other two are not past
+            ``U_bar`` themselves, so values above that band delay a lift-off there only when
+            they are.
         touchdown_ratio: braking/propelling FIS ratio at touchdown (0.9 in the paper; 0.5 here:
             with 0.9, go1 and anymal_c landed their feet so far ahead (0.19 m and 0.24 m from
             the hip) that they fell within 2-7 s in 5 of 8 treadmill runs, none with 0.5).
@@ -640,7 +641,7 @@ class UtilityScheduler:
         self.notes = self._threshold_notes()
 
     def _threshold_notes(self) -> list[str]:
-        """Say so when U*_bar is above every U* layer 2 could see with three legs down."""
+        """Say so when U*_bar is above the three-leg U* band (it then acts on held-back legs only)."""
         p, n = self.p, len(self.robot.legs)
         if n < 3 or not 0 < p.utility_threshold < 1:
             return []
@@ -657,8 +658,8 @@ class UtilityScheduler:
         return [
             f"controller.utility.marginal_utility_threshold {p.marginal_utility_threshold} is "
             f"above {self.robot.name}'s three-leg U* band ({lo:.2f}-{hi:.2f} at U = "
-            f"{p.utility_threshold}; `fistool precompute {self.robot.name}`): layer 2 will not "
-            "delay a lift-off with three legs down"
+            f"{p.utility_threshold}; `fistool precompute {self.robot.name}`): layer 2 delays a lift-off "
+            "with three legs down only while the other two are past U_bar themselves"
         ]
 
     @property

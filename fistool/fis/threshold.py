@@ -8,13 +8,15 @@ lift-off follow from the tables alone, before any simulation:
 
 * ``three_fresh``: U* when the neighbours have just landed (U = 1), the least it can be with
   three legs down;
-* ``three_spent``: U* when the neighbours are at ``U_bar`` too, the most it can be there;
+* ``three_spent``: U* when the neighbours are at ``U_bar`` too (neighbours held past ``U_bar``
+  by layer 3 push it higher, towards 1 as their FIS runs out);
 * ``four_fresh``: U* with all three others just landed;
 * ``pair_spent``: U* in a support of the leg and its diagonal, both at ``U_bar`` (layer 3 holds
   that leg whatever U*_bar says, since its neighbours swing).
 
-U*_bar above ``three_spent`` never delays a three-leg lift-off; below ``three_fresh`` it delays
-every one (the leg then stays until its own FIS has shrunk enough). For legs with the same FIS
+U*_bar above ``three_spent`` delays a three-leg lift-off only while the other two stance legs
+are past ``U_bar`` themselves; below ``three_fresh`` it delays every one (the leg then stays
+until its own FIS has shrunk enough). For legs with the same FIS
 at the same position U* follows from Minkowski sums of copies, ``k A = A + ... + A``:
 ``three_spent = 1 - (2/3)^2 = 0.556`` and ``pair_spent = 1 - (1/2)^2 = 0.75``, whatever the
 shape.
@@ -130,7 +132,8 @@ def format_band(
     lines = [
         f"U* of a leg at U = {utility_threshold} (touchdown ratio {touchdown_ratio}) where layer 2 "
         "decides;",
-        "U*_bar above '3 legs, spent' never delays a lift-off with three legs down",
+        "U*_bar above '3 legs, spent' delays a lift-off with three legs down only while the other",
+        f"two are past U = {utility_threshold} themselves",
         f"{'leg':<4} {'4 legs, fresh':>14} {'3 legs, fresh':>14} {'3 legs, spent':>14} "
         f"{'pair, spent':>12}",
     ]

@@ -184,7 +184,8 @@ def test_unknown_suite_name() -> None:
 
 
 def test_the_runs_notes_reach_the_report(tmp_path: Path) -> None:
-    # go1's identical legs cap a three-leg U* at 1 - (2/3)^2: U*_bar 0.7 cannot act there.
+    # go1's identical legs give a three-leg U* of 1 - (2/3)^2 with the others at U_bar: the run
+    # tells that U*_bar 0.7 is above it.
     log = tmp_path / "u.mcap"
     run_and_log("speed-ramp-mu70", ["duration_s=0.2"], robot="go1", out=log)
     code, text, err = run("analyze", "log", str(log), "--out", str(tmp_path / "r"), "--no-figures")

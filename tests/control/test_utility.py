@@ -312,7 +312,8 @@ def test_the_compiled_kernels_decide_as_their_python_source(go1, monkeypatch):
 
 def test_a_threshold_above_the_robots_u_star_band_is_reported(go1):
     # go1's legs are identical: with three legs down a leg at U = 0.15 has U* of at most
-    # 1 - (2/3)^2 = 0.556, so U*_bar 0.7 can never hold it there, and the user is told.
+    # 1 - (2/3)^2 = 0.556 while the other two are not past U_bar, so U*_bar 0.7 holds it there
+    # only when they are, and the user is told.
     robot, tables = go1
     high = UtilityScheduler(robot, tables, UtilityParams(marginal_utility_threshold=0.7), 0.25)
     assert len(high.notes) == 1 and "0.56" in high.notes[0] and "go1" in high.notes[0]
