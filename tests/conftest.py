@@ -95,3 +95,21 @@ def go1_tables(go1):  # type: ignore[no-untyped-def]
     from fistool import FISParams, precompute
 
     return precompute(go1, FISParams(n_nodes=30))
+
+
+@pytest.fixture(scope="session")
+def explicit_pfis():  # type: ignore[no-untyped-def]
+    """``f(tables, l, x, d)``: leg l's pFIS at foot x by explicit Minkowski sums, interpolated
+    between the bracketing nodes (the reference the table queries are checked against)."""
+    import numpy as np
+
+    from fistool import combined_fis
+
+    def f(tables, l: int, x: float, d: int) -> np.ndarray:  # type: ignore[no-untyped-def]
+        P = tables.pfis(tables.legs[l], d)
+        u = np.clip((x - tables.x[l, 0]) / tables.spacing_m[l], 0, tables.n_nodes - 1)
+        i = min(int(u), tables.n_nodes - 2)
+        t = u - i
+        return combined_fis([P[i], P[i + 1]], [1 - t, t])
+
+    return f

@@ -27,15 +27,6 @@ from fistool.geometry import contains
 rng = np.random.default_rng(3)
 
 
-def explicit_pfis(tables, l: int, x: float, d: int) -> np.ndarray:  # type: ignore[no-untyped-def]
-    """Leg l's pFIS at foot x by explicit sums, interpolated between the bracketing nodes."""
-    P = tables.pfis(tables.legs[l], d)
-    f = np.clip((x - tables.x[l, 0]) / tables.spacing_m[l], 0, tables.n_nodes - 1)
-    i = min(int(f), tables.n_nodes - 2)
-    t = f - i
-    return combined_fis([P[i], P[i + 1]], [1 - t, t])
-
-
 def test_table_volumes_equal_explicit_sums(go1_tables) -> None:  # type: ignore[no-untyped-def]
     T = go1_tables
     for l, leg in enumerate(T.legs[:2]):
@@ -45,7 +36,7 @@ def test_table_volumes_equal_explicit_sums(go1_tables) -> None:  # type: ignore[
 
 
 @pytest.mark.parametrize("trial", range(6))
-def test_query_matches_explicit_sums(go1_tables, trial: int) -> None:  # type: ignore[no-untyped-def]
+def test_query_matches_explicit_sums(go1_tables, explicit_pfis, trial: int) -> None:  # type: ignore[no-untyped-def]
     T = go1_tables
     q = FISQuery(T)
     stance = rng.random(4) < 0.75
@@ -73,7 +64,7 @@ def test_query_matches_explicit_sums(go1_tables, trial: int) -> None:  # type: i
     assert res.inside == bool(contains(C, impulse[None])[0])
 
 
-def test_support_membership_equals_polygon_membership(go1_tables) -> None:  # type: ignore[no-untyped-def]
+def test_support_membership_equals_polygon_membership(go1_tables, explicit_pfis) -> None:  # type: ignore[no-untyped-def]
     T = go1_tables
     q = FISQuery(T)
     legs = np.array([0, 1, 3])

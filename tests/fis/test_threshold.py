@@ -3,14 +3,12 @@ the closed form for identical legs."""
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from fistool import (
     FISParams,
     FISQuery,
     ParameterError,
-    combined_fis,
     load_robot,
     marginal_utility_explicit,
     precompute,
@@ -18,14 +16,6 @@ from fistool import (
     volume,
 )
 from fistool.fis.threshold import BAND_KEYS, marginal_utility_band, utility_position
-
-
-def explicit_pfis(tables, l: int, x: float, d: int) -> np.ndarray:  # type: ignore[no-untyped-def]
-    P = tables.pfis(tables.legs[l], d)
-    f = np.clip((x - tables.x[l, 0]) / tables.spacing_m[l], 0, tables.n_nodes - 1)
-    i = min(int(f), tables.n_nodes - 2)
-    t = f - i
-    return combined_fis([P[i], P[i + 1]], [1 - t, t])
 
 
 def neighbours(robot):  # type: ignore[no-untyped-def]
@@ -48,7 +38,7 @@ def test_identical_legs_follow_the_closed_form(go1, go1_tables) -> None:  # type
 
 
 @pytest.mark.parametrize("direction", ["forward", "backward"])
-def test_band_equals_explicit_sums(anymal_c, direction: str) -> None:  # type: ignore[no-untyped-def]
+def test_band_equals_explicit_sums(anymal_c, explicit_pfis, direction: str) -> None:  # type: ignore[no-untyped-def]
     robot, T = anymal_c
     d = 0 if direction == "forward" else 1
     q = FISQuery(T)
