@@ -13,6 +13,7 @@ from fistool.geometry.minkowski import (
     minkowski_sum_2d,
     minkowski_sum_3d,
     mixed_area_matrix,
+    mixed_volume_tensor,
     polytope_volume_3d,
     scale_polytope,
 )
@@ -38,6 +39,7 @@ __all__ = [
     "minkowski_sum_2d",
     "minkowski_sum_3d",
     "mixed_area_matrix",
+    "mixed_volume_tensor",
     "normalize_rows",
     "order_ccw",
     "polygon_area",

@@ -1,8 +1,10 @@
-"""Minkowski sums of convex polytopes and the mixed areas that make their areas cheap.
+"""Minkowski sums of convex polytopes and the mixed areas/volumes that make their measures cheap.
 
 In the plane the area of a Minkowski sum is a quadratic form in mixed areas,
-``A(sum_l s_l P_l) = sum_{l,m} s_l s_m V(P_l, P_m)`` with ``V(P, P) = A(P)``, which is what lets the
-controller evaluate marginal utilities from tables instead of recomputing sums every tick.
+``A(sum_l s_l P_l) = sum_{l,m} s_l s_m V(P_l, P_m)`` with ``V(P, P) = A(P)``, and in space the
+volume is a cubic form in mixed volumes, ``V(sum s_l P_l) = sum_{l,m,n} s_l s_m s_n
+V(P_l, P_m, P_n)``. That is what lets the controller evaluate marginal utilities from tables
+instead of recomputing sums every tick.
 """
 
 from __future__ import annotations
@@ -98,6 +100,85 @@ def hull_3d(points: FloatArray) -> tuple[FloatArray, float]:
     except QhullError:
         return np.unique(P, axis=0), 0.0
     return P[h.vertices], float(h.volume)
+
+
+def _facet_measure(P: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Outward unit normals ``(T, 3)`` and areas ``(T,)`` of the boundary of conv(P), as the
+    triangles of its hull (a facet split into triangles is the same measure). A flat set has two
+    faces, its plane's two normals, each with the set's area; lower-dimensional sets have none."""
+    P = np.asarray(P, dtype=float).reshape(-1, 3)
+    if len(P) >= 4:
+        try:
+            h = ConvexHull(P)
+        except QhullError:
+            pass
+        else:
+            T = P[h.simplices]
+            cr = np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0])
+            area = 0.5 * np.linalg.norm(cr, axis=1)
+            return h.equations[:, :3].copy(), area
+    if len(P) < 3:
+        return np.zeros((0, 3)), np.zeros(0)
+    c = P - P.mean(axis=0)
+    _, sv, Vt = np.linalg.svd(c, full_matrices=False)
+    if sv[1] <= 1e-12 * max(sv[0], 1e-300):
+        return np.zeros((0, 3)), np.zeros(0)
+    Q = c @ Vt[:2].T
+    try:
+        a = float(ConvexHull(Q).volume)  # the area of a 2D hull
+    except QhullError:
+        return np.zeros((0, 3)), np.zeros(0)
+    n = Vt[2]
+    return np.array([n, -n]), np.array([a, a])
+
+
+def mixed_volume_tensor(polytopes: Sequence[FloatArray]) -> FloatArray:
+    """Mixed volumes ``V(P_a, P_b, P_c)`` of every triple of 3D convex polytopes.
+
+    ``V(A, K, K) = 1/3 sum_f h_A(n_f) area(f)`` over the facets f of K (``V(K, K, K)`` is K's
+    volume), and polarisation over K = B + C gives
+    ``V(A, B, C) = (V(A, B+C, B+C) - V(A, B, B) - V(A, C, C)) / 2``: one hull per pair.
+
+    Args:
+        polytopes: n non-empty convex polytopes, each ``(N_k, 3)`` vertices.
+
+    Returns:
+        ``(n, n, n)`` tensor, symmetric in its three indices, in the cubed unit of the vertices.
+    """
+    polys = [np.asarray(P, dtype=float).reshape(-1, 3) for P in polytopes]
+    n = len(polys)
+    vmax = max(len(P) for P in polys)
+    X = np.empty((n, vmax, 3))
+    for k, P in enumerate(polys):
+        X[k, : len(P)] = P
+        X[k, len(P) :] = P[0]  # a repeated vertex leaves every support value unchanged
+
+    def w(K: FloatArray) -> FloatArray:
+        """``(n,)`` V(P_a, K, K) for every a."""
+        normals, area = _facet_measure(K)
+        if len(area) == 0:
+            return np.zeros(n)
+        h = np.einsum("avd,td->avt", X, normals).max(axis=1)  # (n, T) support values
+        return (h @ area) / 3.0
+
+    self_w = np.stack([w(P) for P in polys], axis=1)  # [a, b] = V(P_a, P_b, P_b)
+    M = np.empty((n, n, n))
+    for b in range(n):
+        M[:, b, b] = self_w[:, b]
+        for c in range(b + 1, n):
+            S = (polys[b][:, None, :] + polys[c][None, :, :]).reshape(-1, 3)
+            m = 0.5 * (w(S) - self_w[:, b] - self_w[:, c])
+            M[:, b, c] = m
+            M[:, c, b] = m
+    # Exact mixed volumes are fully symmetric; averaging the index orders spreads rounding evenly.
+    return (
+        M
+        + M.transpose(1, 2, 0)
+        + M.transpose(2, 0, 1)
+        + M.transpose(0, 2, 1)
+        + M.transpose(2, 1, 0)
+        + M.transpose(1, 0, 2)
+    ) / 6.0
 
 
 def minkowski_sum_3d(polytopes: Sequence[FloatArray]) -> FloatArray:

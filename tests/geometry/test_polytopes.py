@@ -15,6 +15,7 @@ from fistool.geometry import (
     minkowski_sum_2d,
     minkowski_sum_3d,
     mixed_area_matrix,
+    mixed_volume_tensor,
     order_ccw,
     polygon_area,
     polytope_volume_3d,
@@ -146,3 +147,54 @@ def test_minkowski_3d_volume() -> None:
     S = minkowski_sum_3d([cube, 2 * cube])
     assert polytope_volume_3d(S) == pytest.approx(27.0)
     assert len(S) == 8
+
+
+def _box(sides: tuple[float, float, float]) -> np.ndarray:
+    return np.array(
+        [[x, y, z] for x in (0, sides[0]) for y in (0, sides[1]) for z in (0, sides[2])]
+    )
+
+
+def test_mixed_volumes_of_boxes_follow_the_closed_form() -> None:
+    # vol(l1 A + l2 B + l3 C) = prod_k (l1 a_k + l2 b_k + l3 c_k) for axis-aligned boxes, so
+    # V(A, B, C) is the permanent of their side lengths over 3!.
+    import itertools
+
+    a, b, c = (1.0, 2.0, 3.0), (2.0, 1.0, 1.0), (0.5, 3.0, 2.0)
+    M = mixed_volume_tensor([_box(a), _box(b), _box(c)])
+
+    def closed(u, v, w):  # type: ignore[no-untyped-def]
+        return sum(u[p[0]] * v[p[1]] * w[p[2]] for p in itertools.permutations(range(3))) / 6
+
+    sides = (a, b, c)
+    for i, j, k in itertools.product(range(3), repeat=3):
+        assert M[i, j, k] == pytest.approx(closed(sides[i], sides[j], sides[k]), rel=1e-12)
+    assert M[0, 0, 0] == pytest.approx(6.0)  # a box's own volume
+
+
+def test_mixed_volume_cubic_form_gives_sum_volumes() -> None:
+    polys = [rng.normal(size=(int(rng.integers(4, 12)), 3)) + rng.normal(size=3) for _ in range(5)]
+    M = mixed_volume_tensor(polys)
+    for perm in ((1, 0, 2), (0, 2, 1), (2, 1, 0)):
+        assert np.allclose(M, M.transpose(perm))
+    assert np.allclose(np.diagonal(np.diagonal(M)), [polytope_volume_3d(P) for P in polys])
+    for _ in range(5):
+        s = rng.uniform(0.0, 2.0, size=5)
+        S = minkowski_sum_3d([P * si for P, si in zip(polys, s, strict=True)])
+        assert np.einsum("abc,a,b,c", M, s, s, s) == pytest.approx(polytope_volume_3d(S), rel=1e-9)
+
+
+def test_mixed_volume_of_flat_and_degenerate_sets() -> None:
+    # A flat square has no volume but widens a cube it is added to; a segment and a point too.
+    square = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0.0]])
+    segment = np.array([[0, 0, 0], [0, 0, 2.0]])
+    point = np.array([[0.3, 0.2, 0.1]])
+    cube = _box((1.0, 1.0, 1.0))
+    sets = [square, segment, point, cube]
+    M = mixed_volume_tensor(sets)
+    assert M[0, 0, 0] == pytest.approx(0.0, abs=1e-12)
+    for combo in ([0, 3], [1, 3], [0, 1], [0, 1, 2, 3]):
+        s = np.zeros(4)
+        s[combo] = 1.0
+        explicit = polytope_volume_3d(minkowski_sum_3d([sets[k] for k in combo]))
+        assert np.einsum("abc,a,b,c", M, s, s, s) == pytest.approx(explicit, abs=1e-9)
