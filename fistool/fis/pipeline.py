@@ -7,7 +7,7 @@ from pathlib import Path
 
 from fistool.fis.io import check_writable, save_tables
 from fistool.fis.summary import format_summary
-from fistool.fis.tables import FISParams, FISTables, precompute
+from fistool.fis.tables import MAX_MIXED_3D, FISParams, FISTables, precompute
 from fistool.fis.threshold import format_band, marginal_utility_band
 from fistool.robot import load_override, load_robot
 
@@ -54,8 +54,16 @@ def run_precompute(
     tables = precompute(model, params)
     written = save_tables(tables, path)
     summary = format_summary(tables)
-    if dims == 2 and len(model.legs) > 2:
+    if len(model.legs) > 2:
         # The thresholds U*_bar can act at are a property of the robot: say them up front.
-        neighbours = {leg.name: leg.neighbours for leg in model.legs}
-        summary += "\n\n" + format_band(marginal_utility_band(tables, neighbours))
+        if tables.mixed.size:
+            neighbours = {leg.name: leg.neighbours for leg in model.legs}
+            summary += "\n\n" + format_band(marginal_utility_band(tables, neighbours))
+            if dims == 3:
+                summary += "\n(volumes of the 3D FIS: controller.utility.utility_dims = 3)"
+        else:
+            summary += (
+                f"\n\nU* band: 3D tables carry mixed volumes up to {MAX_MIXED_3D // len(model.legs)}"
+                " nodes per leg (--nodes)"
+            )
     return PrecomputeResult(tables, written, summary, float(tables.meta["seconds"]))  # type: ignore[arg-type]

@@ -1,11 +1,14 @@
-"""Per-tick FIS queries from the precomputed tables (2D): U, U* and impulse membership.
+"""Per-tick FIS queries from the precomputed tables: U, U* and (2D) impulse membership.
 
 A foot between nodes i and i+1 (fraction t) has the pFIS ``(1 - t) P_i + t P_{i+1}``, the
 Minkowski interpolation of the node sets (for both sweep directions, since consecutive pFIS differ
 by one node FFS). Mixed area is Minkowski-bilinear, so the mixed area of two legs' interpolated
 pFIS is the bilinear interpolation of a cumulative-sum table, and the area of a combination
 ``sum_l dt_l P_l(x_l)`` is ``w^T C w`` over the table rows of the two bracketing nodes of each leg.
-Support functions are Minkowski-additive, so membership is a lerp and a min.
+In 3D the volume is the cubic form ``sum C[r, s, u] w_r w_s w_u`` of the mixed-volume tensor.
+Support functions are Minkowski-additive, so membership (2D) is a lerp and a min.
+
+"Volume" follows the paper: the area of a 2D set, the volume of a 3D one.
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fistool.errors import ParameterError
-from fistool.fis.tables import FISTables
+from fistool.fis.tables import MAX_MIXED_3D, FISTables
 
 FloatArray = NDArray[np.float64]
 
@@ -32,14 +35,15 @@ class QueryResult:
         inside: whether the desired impulse lies in the combined FIS (None if none asked).
         margin_Ns: signed distance of the impulse to the nearest edge line of the combined FIS,
             N s (the Chebyshev radius around it when inside; negative outside).
-        combined_area: area of the combined FIS of the stance legs, (N s)^2.
+        combined_volume: area (2D, (N s)^2) or volume (3D, (N s)^3) of the combined FIS of the
+            stance legs.
     """
 
     utility: FloatArray
     marginal_utility: FloatArray
     inside: bool | None
     margin_Ns: float | None
-    combined_area: float
+    combined_volume: float
 
 
 def _cum(M: FloatArray, axis: int, forward: bool) -> FloatArray:
@@ -125,6 +129,79 @@ def utilities_kernel(
 
 
 @numba.njit(cache=True)
+def _cubic(C: FloatArray, R: NDArray[np.int64], w: FloatArray, skip: int) -> float:
+    """``sum C[R_i, R_j, R_k] w_i w_j w_k`` over the entries of every leg but ``skip``
+    (entries ``2 m`` and ``2 m + 1`` belong to stance leg m; -1 skips none)."""
+    n = len(R)
+    acc = 0.0
+    for i in range(n):
+        if i // 2 == skip:
+            continue
+        for j in range(n):
+            if j // 2 == skip:
+                continue
+            wij = w[i] * w[j]
+            for k in range(n):
+                if k // 2 != skip:
+                    acc += C[R[i], R[j], R[k]] * wij * w[k]
+    return acc
+
+
+@numba.njit(cache=True)
+def _cubic_pair(C: FloatArray, r: int, a: float, b: float) -> float:
+    """Volume of ``a P_r + b P_{r+1}`` from the mixed-volume tensor."""
+    return (
+        a * a * a * C[r, r, r]
+        + 3.0 * a * a * b * C[r, r, r + 1]
+        + 3.0 * a * b * b * C[r, r + 1, r + 1]
+        + b * b * b * C[r + 1, r + 1, r + 1]
+    )
+
+
+@numba.njit(cache=True)
+def utilities_kernel_3d(
+    C: FloatArray,
+    x0: FloatArray,
+    delta: FloatArray,
+    N: int,
+    stance: NDArray[np.bool_],
+    x: FloatArray,
+    touchdown_x: FloatArray,
+    direction: NDArray[np.int64],
+    dt: FloatArray,
+    U: FloatArray,
+    Us: FloatArray,
+) -> float:
+    """:func:`utilities_kernel` on 3D tables (``C`` the cumulative mixed-volume tensor);
+    returns the combined volume."""
+    L = len(stance)
+    legs = np.flatnonzero(stance)
+    S = len(legs)
+    U[:] = np.nan
+    Us[:] = np.nan
+    if S == 0:
+        return 0.0
+    R = np.empty(2 * S, dtype=np.int64)
+    w = np.empty(2 * S)
+    for k in range(S):
+        l = legs[k]
+        r, t = table_row(x0, delta, N, L, l, x[l], direction[l])
+        R[2 * k], R[2 * k + 1] = r, r + 1
+        w[2 * k + 1] = t * dt[l]
+        w[2 * k] = dt[l] - w[2 * k + 1]
+    total = _cubic(C, R, w, -1)
+    for k in range(S):
+        l = legs[k]
+        rest = _cubic(C, R, w, k)
+        Us[l] = 1.0 - rest / total if total > 0 else 0.0
+        own = _cubic_pair(C, R[2 * k], w[2 * k], w[2 * k + 1])
+        r0, t0 = table_row(x0, delta, N, L, l, touchdown_x[l], direction[l])
+        ref = _cubic_pair(C, r0, 1.0 - t0, t0)  # V(P_l(x_touchdown))
+        U[l] = own / (dt[l] ** 3) / ref if ref > 0 else 0.0
+    return total
+
+
+@numba.njit(cache=True)
 def add_support(
     H: FloatArray,
     x0: FloatArray,
@@ -163,18 +240,44 @@ def support_sum_kernel(
 
 
 class FISQuery:
-    """Fast per-tick queries on 2D tables.
+    """Fast per-tick queries on the tables.
 
     Rows of the internal tables are ``r = (d * L + l) * N + i`` for sweep direction d
-    (0 forward, 1 backward), leg l and node i.
+    (0 forward, 1 backward), leg l and node i. On 3D tables U and U* come from volumes and
+    there is no membership test (the recovery rule works in the sagittal plane).
     """
 
     def __init__(self, tables: FISTables) -> None:
-        if tables.dims != 2:
-            raise ParameterError("dims", tables.dims, "2: per-tick queries use the 2D tables")
         self.tables = tables
+        # (R, R) cumulative mixed areas (2D) or (R, R, R) mixed volumes (3D), R = 2 L N.
+        self.C: FloatArray
         L, N = len(tables.legs), tables.n_nodes
         self.L, self.N = L, N
+        self.dims = tables.dims
+        if self.dims == 3:
+            if tables.mixed.size == 0:
+                raise ParameterError(
+                    "nodes",
+                    N,
+                    f"at most {MAX_MIXED_3D // L} nodes per leg for per-tick 3D queries on "
+                    f"{L} legs (the mixed-volume tensor grows as (legs x nodes)^3)",
+                )
+            M3 = tables.mixed.reshape(L, N, L, N, L, N)
+            # C[d1, l, i, d2, m, j, d3, o, k] = V(pFIS^{d1}_l[i], pFIS^{d2}_m[j], pFIS^{d3}_o[k])
+            C3 = np.empty((2, L, N, 2, L, N, 2, L, N))
+            for d1 in (0, 1):
+                A = _cum(M3, 1, d1 == 0)
+                for d2 in (0, 1):
+                    B = _cum(A, 3, d2 == 0)
+                    for d3 in (0, 1):
+                        C3[d1, :, :, d2, :, :, d3] = _cum(B, 5, d3 == 0)
+            R = 2 * L * N
+            self.C = C3.reshape(R, R, R)
+            self.H = np.zeros((R, 0))
+            self.normals = np.zeros((0, 3))
+            self.x0 = np.array(tables.x[:, 0])
+            self.delta = np.array(tables.spacing_m)
+            return
         M = tables.mixed.reshape(L, N, L, N)
         # C[d1, l, i, d2, m, j] = V(pFIS^{d1}_l[i], pFIS^{d2}_m[j])
         C = np.empty((2, L, N, 2, L, N))
@@ -200,23 +303,28 @@ class FISQuery:
         i = np.minimum(f.astype(np.int64), self.N - 2)
         return (direction * self.L + legs) * self.N + i, f - i
 
-    def combined_area(
+    def combined_volume(
         self, legs: NDArray[np.int64], x: FloatArray, direction: NDArray[np.int64], dt: FloatArray
     ) -> float:
-        """Area of ``sum dt_l pFIS_l(x_l)``, (N s)^2."""
+        """Volume of ``sum dt_l pFIS_l(x_l)``: (N s)^2 (an area) in 2D, (N s)^3 in 3D."""
         r, t = self.rows(legs, x, direction)
         R = np.concatenate([r, r + 1])
         w = np.concatenate([(1 - t) * dt, t * dt])
+        if self.dims == 3:
+            return float(np.einsum("ijk,i,j,k", self.C[np.ix_(R, R, R)], w, w, w))
         return float(w @ self.C[np.ix_(R, R)] @ w)
 
-    def area(self, leg: int, x: float, direction: int) -> float:
-        """Area of one leg's pFIS at foot position x, N^2 (multiply by dt^2 for the FIS)."""
-        return self.combined_area(np.array([leg]), np.array([x]), np.array([direction]), np.ones(1))
+    def volume(self, leg: int, x: float, direction: int) -> float:
+        """Volume of one leg's pFIS at foot position x, N^d (multiply by dt^d for the FIS)."""
+        return self.combined_volume(
+            np.array([leg]), np.array([x]), np.array([direction]), np.ones(1)
+        )
 
     def support(
         self, legs: NDArray[np.int64], x: FloatArray, direction: NDArray[np.int64], dt: FloatArray
     ) -> FloatArray:
-        """``(K,)`` support values of the combined FIS along ``normals``, N s."""
+        """``(K,)`` support values of the combined FIS along ``normals``, N s (2D)."""
+        self._need_2d("support")
         r, t = self.rows(legs, x, direction)
         return ((1 - t) * dt) @ self.H[r] + (t * dt) @ self.H[r + 1]
 
@@ -226,6 +334,7 @@ class FISQuery:
         Weights may be negative (a FIS from ``x_a`` to ``x_b`` is ``dt (P(x_a) - P(x_b))`` in
         support values).
         """
+        self._need_2d("support_sum")
         legs = np.array([e[0] for e in entries], dtype=np.int64)
         x = np.array([e[1] for e in entries], dtype=float)
         w = np.array([e[2] for e in entries], dtype=float)
@@ -242,7 +351,12 @@ class FISQuery:
         dt: FloatArray,
     ) -> float:
         """Signed distance of ``impulse`` (``(2,)`` N s, (Fx, Fz)) inside the combined FIS."""
+        self._need_2d("margin")
         return float(np.min(self.support(legs, x, direction, dt) - self.normals @ impulse))
+
+    def _need_2d(self, what: str) -> None:
+        if self.dims != 2:
+            raise ParameterError("dims", self.dims, f"2: {what} works on the sagittal tables")
 
     def evaluate(
         self,
@@ -261,7 +375,7 @@ class FISQuery:
             touchdown_x: ``(L,)`` foot x at each leg's touchdown, m (U's reference, eq. 7).
             direction: sweep direction per leg (or one for all): 0 forward, 1 backward movement.
             dt: FIS time scale ``delta / v_mean`` per leg (or one for all), s.
-            impulse: ``(2,)`` desired total impulse (Fx, Fz), N s.
+            impulse: ``(2,)`` desired total impulse (Fx, Fz), N s (2D tables only).
         """
         L = self.L
         st = np.ascontiguousarray(stance, dtype=np.bool_)
@@ -270,11 +384,13 @@ class FISQuery:
         ds = np.ascontiguousarray(np.broadcast_to(direction, (L,)), dtype=np.int64)
         ss = np.ascontiguousarray(np.broadcast_to(np.asarray(dt, dtype=float), (L,)))
         U, Us = np.empty(L), np.empty(L)
-        total = utilities_kernel(self.C, self.x0, self.delta, self.N, st, xs, tds, ds, ss, U, Us)
+        kernel = utilities_kernel_3d if self.dims == 3 else utilities_kernel
+        total = kernel(self.C, self.x0, self.delta, self.N, st, xs, tds, ds, ss, U, Us)
         if not st.any():
             return QueryResult(U, Us, None if impulse is None else False, None, 0.0)
         inside, margin = None, None
         if impulse is not None:
+            self._need_2d("an impulse test")
             legs = np.flatnonzero(st)
             h = self.support(legs, xs[legs], ds[legs], ss[legs])
             margin = float(np.min(h - self.normals @ np.asarray(impulse, dtype=float)))

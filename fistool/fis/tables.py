@@ -5,9 +5,12 @@ Everything the controller asks per tick reduces to look-ups in these tables:
 * ``volume[d, l, i]``: area (2D) or volume (3D) of leg l's pFIS at node i for sweep direction d,
   and of its positive and negative parts (``volume_pos``, ``volume_neg``), in N^2 (N^3): multiply
   by ``dt^2`` (``dt^3``) for the FIS.
-* 2D only, ``mixed[a, b]``: mixed areas ``V(F_a, F_b)`` of every pair of node FFSs of all legs
+* ``mixed[a, b]`` (2D): mixed areas ``V(F_a, F_b)`` of every pair of node FFSs of all legs
   (``a = l * N + i``). Since the pFIS are Minkowski sums of node FFSs and mixed area is
   Minkowski-bilinear, every area of every combination of legs follows by cumulative sums.
+  ``mixed[a, b, c]`` (3D): the mixed volumes of every triple, for the same reason (volume is a
+  cubic form); built when ``L * N <= MAX_MIXED_3D`` (the tensor has ``(L N)^3`` entries), else
+  empty.
 * 2D only, ``support[l, i, k]``: support function of each node FFS along the shared unit
   ``normals[k]``, the union of all their edge normals: a Minkowski sum's edge normals are among
   its summands', so ``p in sum`` iff ``u_k . p <= sum h(u_k)`` for every k.
@@ -24,7 +27,7 @@ from numpy.typing import NDArray
 from fistool.errors import ParameterError
 from fistool.fis.ffs import feasible_force_sets, fz_cap_active
 from fistool.fis.sets import cumulative_pfis, positive_part, volume
-from fistool.geometry import edge_normals, mixed_area_matrix, support
+from fistool.geometry import edge_normals, mixed_area_matrix, mixed_volume_tensor, support
 from fistool.robot import LegSweep, RobotModel, leg_sweep
 
 FloatArray = NDArray[np.float64]
@@ -108,7 +111,8 @@ class FISTables:
             ``(L, N)`` how many are real.
         volume, volume_pos, volume_neg: ``(2, L, N)`` pFIS area/volume for the forward (0) and
             backward (1) sweeps, N^d.
-        mixed: ``(L*N, L*N)`` node FFS mixed areas, N^2 (2D only, else empty).
+        mixed: ``(L*N, L*N)`` node FFS mixed areas, N^2 (2D); ``(L*N, L*N, L*N)`` mixed
+            volumes, N^3 (3D, when ``L*N <= MAX_MIXED_3D``, else empty).
         normals: ``(K, 2)`` unit normals; support: ``(L, N, K)`` node FFS support values, N (2D).
         meta: provenance (package versions, timing), not compared on load.
     """
@@ -178,6 +182,11 @@ class FISTables:
         return cumulative_pfis(self.ffs_list(leg), direction)
 
 
+# Largest L * N for which 3D tables carry the mixed-volume tensor ((L N)^3 floats: 8 MB at 100;
+# the per-tick query's cumulative tensor has 8 times as many).
+MAX_MIXED_3D = 100
+
+
 def _pack(sets: list[list[FloatArray]], dims: int) -> tuple[FloatArray, NDArray[np.int64]]:
     L, N = len(sets), len(sets[0])
     vmax = max(len(P) for row in sets for P in row)
@@ -235,7 +244,9 @@ def precompute(robot: RobotModel, params: FISParams | None = None) -> FISTables:
         normals = normals[np.sort(keep)]
         sup = np.array([[support(P, normals) for P in row] for row in ffs])
     else:
-        mixed, normals, sup = np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((L, N, 0))
+        flat = [P for row in ffs for P in row]
+        mixed = mixed_volume_tensor(flat) if L * N <= MAX_MIXED_3D else np.zeros((0, 0, 0))
+        normals, sup = np.zeros((0, 3)), np.zeros((L, N, 0))
     verts, count = _pack(ffs, p.dims)
     return FISTables(
         robot=robot.name,

@@ -19,7 +19,7 @@ are past ``U_bar`` themselves; below ``three_fresh`` it delays every one (the le
 until its own FIS has shrunk enough). For legs with the same FIS
 at the same position U* follows from Minkowski sums of copies, ``k A = A + ... + A``:
 ``three_spent = 1 - (2/3)^2 = 0.556`` and ``pair_spent = 1 - (1/2)^2 = 0.75``, whatever the
-shape.
+shape; with 3D volumes ``1 - (2/3)^3 = 0.704`` and ``1 - (1/2)^3 = 0.875``.
 """
 
 from __future__ import annotations
@@ -45,14 +45,14 @@ def utility_position(
     x0 = float(q.tables.x[leg, 0])
     x1 = float(q.tables.x[leg, -1])
     end = x0 if direction == FORWARD else x1
-    ref = q.area(leg, touchdown_x_m, direction)
-    if not ref > 0 or q.area(leg, end, direction) / ref >= utility_value:
+    ref = q.volume(leg, touchdown_x_m, direction)
+    if not ref > 0 or q.volume(leg, end, direction) / ref >= utility_value:
         return end
     # U is monotone from touchdown to the sweep's end: bisect.
     lo, hi = end, touchdown_x_m  # U(lo) < value <= U(hi)
     for _ in range(60):
         mid = 0.5 * (lo + hi)
-        if q.area(leg, mid, direction) / ref < utility_value:
+        if q.volume(leg, mid, direction) / ref < utility_value:
             lo = mid
         else:
             hi = mid
@@ -65,26 +65,29 @@ def marginal_utility_band(
     utility_threshold: float = 0.15,
     touchdown_ratio: float = 0.9,
     direction: str | int = "forward",
+    touchdown_x_m: Mapping[str, float] | None = None,
 ) -> dict[str, dict[str, float]]:
     """U* (eq. 6) of each leg when its U reaches ``utility_threshold``, in the stance sets where
     layer 2 decides (module docstring).
 
     Args:
-        tables: 2D tables.
+        tables: 2D tables (areas, the paper's) or 3D tables with their mixed volumes.
         neighbours: each leg's neighbouring legs (Sec. III-B footnote 4), by table leg name.
         utility_threshold: ``U_bar``.
         touchdown_ratio: the brake/propel ratio that sets each leg's touchdown (U's reference).
         direction: sweep direction, ``"forward"`` or ``"backward"`` movement.
+        touchdown_x_m: each leg's touchdown x relative to its hip, m, instead of the one
+            ``touchdown_ratio`` gives on these tables (the controller places feet by the 2D
+            ratios also when its utilities are 3D).
 
     Returns:
         Per leg, the U* values named in ``BAND_KEYS`` (NaN where the set does not exist, e.g.
         ``pair_spent`` for a leg with no single non-neighbour).
 
     Raises:
-        ParameterError: 3D tables, a threshold outside (0, 1), an unknown leg name.
+        ParameterError: 3D tables without mixed volumes, a threshold outside (0, 1), an unknown
+            leg name.
     """
-    if tables.dims != 2:
-        raise ParameterError("dims", tables.dims, "2: U* tables are 2D")
     if not 0 < utility_threshold < 1:
         raise ParameterError("utility_threshold", utility_threshold, "a number in (0, 1)")
     d = direction_index(direction)
@@ -95,7 +98,13 @@ def marginal_utility_band(
         for name in (leg, *nbrs):
             if name not in legs:
                 raise ParameterError("neighbours", name, f"one of the tables' legs {legs}")
-    td = np.array([touchdown_position(tables, leg, touchdown_ratio, d) for leg in legs])
+    if touchdown_x_m is None:
+        td = np.array([touchdown_position(tables, leg, touchdown_ratio, d) for leg in legs])
+    else:
+        for name in touchdown_x_m:
+            if name not in legs:
+                raise ParameterError("touchdown_x_m", name, f"one of the tables' legs {legs}")
+        td = np.array([float(touchdown_x_m[leg]) for leg in legs])
     spent = np.array([utility_position(q, l, float(td[l]), utility_threshold, d) for l in range(L)])
     dirs = np.full(L, d, dtype=np.int64)
 

@@ -59,7 +59,7 @@ def test_query_matches_explicit_sums(go1_tables, explicit_pfis, trial: int) -> N
         assert res.utility[l] == pytest.approx(volume(Ps[k]) / ref, rel=1e-9)
     assert np.all(np.isnan(res.utility[~stance]))
     C = combined_fis(Ps, dt[legs])
-    assert res.combined_area == pytest.approx(volume(C), rel=1e-9)
+    assert res.combined_volume == pytest.approx(volume(C), rel=1e-9)
     assert res.margin_Ns == pytest.approx(chebyshev_radius(C, impulse), abs=1e-6)
     assert res.inside == bool(contains(C, impulse[None])[0])
 
@@ -110,8 +110,8 @@ def test_marginal_utility_single_leg_and_range(go1_tables) -> None:  # type: ign
 def test_fis_area_scales_with_dt_squared(go1_tables) -> None:  # type: ignore[no-untyped-def]
     q = FISQuery(go1_tables)
     legs, x, d = np.arange(4), go1_tables.x[:, 15].copy(), np.zeros(4, dtype=np.int64)
-    a1 = q.combined_area(legs, x, d, np.full(4, 0.01))
-    assert q.combined_area(legs, x, d, np.full(4, 0.03)) == pytest.approx(9 * a1)
+    a1 = q.combined_volume(legs, x, d, np.full(4, 0.01))
+    assert q.combined_volume(legs, x, d, np.full(4, 0.03)) == pytest.approx(9 * a1)
 
 
 def test_tradeoff_ratios_and_touchdown(go1_tables) -> None:  # type: ignore[no-untyped-def]

@@ -78,10 +78,16 @@ def test_utility_position_clamps_to_the_sweep(go1_tables) -> None:  # type: igno
     assert utility_position(q, 0, td, 1.0, 0) == pytest.approx(td, abs=1e-9)
 
 
-def test_band_rejects_bad_input(go1, go1_tables) -> None:  # type: ignore[no-untyped-def]
+def test_band_rejects_bad_input(go1, go1_tables, monkeypatch) -> None:  # type: ignore[no-untyped-def]
     with pytest.raises(ParameterError, match="utility_threshold"):
         marginal_utility_band(go1_tables, neighbours(go1), utility_threshold=1.0)
     with pytest.raises(ParameterError, match="neighbours"):
         marginal_utility_band(go1_tables, {"LF": ("XX",)})
-    with pytest.raises(ParameterError, match="dims"):
-        marginal_utility_band(precompute(go1, FISParams(n_nodes=5, dims=3)), neighbours(go1))
+    with pytest.raises(ParameterError, match="touchdown_x_m"):
+        marginal_utility_band(go1_tables, neighbours(go1), touchdown_x_m={"XX": 0.0})
+    # 3D tables too large for their mixed volumes cannot answer (the message names the nodes).
+    import fistool.fis.tables as tables_module
+
+    monkeypatch.setattr(tables_module, "MAX_MIXED_3D", 20)
+    with pytest.raises(ParameterError, match="nodes"):
+        marginal_utility_band(precompute(go1, FISParams(n_nodes=6, dims=3)), neighbours(go1))
