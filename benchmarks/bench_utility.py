@@ -4,6 +4,8 @@ in one process; then the closed-loop speed of ``speed-ramp-mu70``.
 Decision layer = U and U* of the stance legs, the four swing-onset rules, and, for each
 swinging leg, the touchdown with its recovery-feasibility search. The explicit path computes the
 same U* by explicit Minkowski sums of the stance legs' pFIS polygons (the definition, eq. 6).
+The same again with U and U* from 3D volumes (``utility_dims = 3``: mixed-volume tensor against
+explicit 3D sums).
 Run: ``python benchmarks/bench_utility.py [SECONDS]`` (closed loop; default 20).
 """
 
@@ -58,7 +60,7 @@ def main() -> None:
 
     robot = load_robot("anymal_c")
     tables = precompute(robot, FISParams(n_nodes=30, hip_height_m=robot.hip_height_m))
-    sched = UtilityScheduler(robot, tables, UtilityParams(), 0.25)
+    sched = UtilityScheduler(robot, tables, UtilityParams(utility_dims=2), 0.25)
     rng = np.random.default_rng(0)
     n = 2000
     ctxs = []
@@ -74,31 +76,50 @@ def main() -> None:
         for k, st in enumerate(c.legs):
             if st.mode == SWING:
                 sched.touchdown_target(c, k)
-    t0 = time.perf_counter()
-    for c in ctxs:
-        sched.liftoffs(c)
-        for k, st in enumerate(c.legs):
-            if st.mode == SWING:
-                sched.touchdown_target(c, k)
-    fast = (time.perf_counter() - t0) / n
-    # Explicit path: U* by explicit Minkowski sums of the stance legs' pFIS at their nodes.
-    pf = [tables.pfis(leg, FORWARD) for leg in robot.leg_names]
-    m = 200
-    t0 = time.perf_counter()
-    for c in ctxs[:m]:
-        stance = [k for k, st in enumerate(c.legs) if st.mode == STANCE]
-        polys = []
-        for k in stance:
-            x = c.kin.foot_pos[k, 0] - c.kin.hip_pos[k, 0]
-            i = int(np.clip(np.searchsorted(tables.x[k], x), 0, tables.n_nodes - 1))
-            polys.append(pf[k][i])
-        marginal_utility_explicit(polys, 0.02)
-    slow = (time.perf_counter() - t0) / m
+
+    def decide(sched: UtilityScheduler) -> float:
+        for c in ctxs[:4]:  # compiled kernels: load (or compile) them before timing
+            sched.liftoffs(c)
+            for k, st in enumerate(c.legs):
+                if st.mode == SWING:
+                    sched.touchdown_target(c, k)
+        t0 = time.perf_counter()
+        for c in ctxs:
+            sched.liftoffs(c)
+            for k, st in enumerate(c.legs):
+                if st.mode == SWING:
+                    sched.touchdown_target(c, k)
+        return (time.perf_counter() - t0) / n
+
+    def explicit(T, m: int) -> float:  # noqa: ANN001
+        # U* by explicit Minkowski sums of the stance legs' pFIS at their nodes.
+        pf = [T.pfis(leg, FORWARD) for leg in robot.leg_names]
+        t0 = time.perf_counter()
+        for c in ctxs[:m]:
+            stance = [k for k, st in enumerate(c.legs) if st.mode == STANCE]
+            polys = []
+            for k in stance:
+                x = c.kin.foot_pos[k, 0] - c.kin.hip_pos[k, 0]
+                i = int(np.clip(np.searchsorted(T.x[k], x), 0, T.n_nodes - 1))
+                polys.append(pf[k][i])
+            marginal_utility_explicit(polys, 0.02)
+        return (time.perf_counter() - t0) / m
+
+    fast, slow = decide(sched), explicit(tables, 200)
     print(
         f"decision layer (U, U*, 4 rules, touchdown + recovery search): {fast * 1e6:7.1f} us/tick"
     )
     print(
         f"explicit Minkowski sums, U* only:                              {slow * 1e6:7.1f} us/tick  -> {slow / fast:.0f}x"
+    )
+    t3 = precompute(robot, FISParams(n_nodes=16, hip_height_m=robot.hip_height_m, dims=3))
+    sched3 = UtilityScheduler(robot, tables, UtilityParams(utility_dims=3), 0.25, t3)
+    fast3, slow3 = decide(sched3), explicit(t3, 20)
+    print(
+        f"the same with 3D volumes (16-node mixed-volume tensor):        {fast3 * 1e6:7.1f} us/tick"
+    )
+    print(
+        f"explicit 3D Minkowski sums, U* only:                           {slow3 * 1e6:7.1f} us/tick  -> {slow3 / fast3:.0f}x"
     )
 
     from fistool.sim.runner import ScenarioRun

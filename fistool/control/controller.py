@@ -105,7 +105,19 @@ def make_scheduler(robot: RobotModel, p: ControllerParams) -> tuple[GaitSchedule
                 sweep_limit_frac=p.utility.sweep_limit_frac,
             ),
         )
-        return UtilityScheduler(robot, tables, p.utility, p.swing_time_s), p.stance_time_s or 0.3
+        tables_3d = None
+        if p.utility.utility_dims == 3:
+            tables_3d = precompute(
+                robot,
+                FISParams(
+                    n_nodes=p.utility.fis_nodes_3d,
+                    hip_height_m=robot.hip_height_m,
+                    sweep_limit_frac=p.utility.sweep_limit_frac,
+                    dims=3,
+                ),
+            )
+        sched = UtilityScheduler(robot, tables, p.utility, p.swing_time_s, tables_3d)
+        return sched, p.stance_time_s or 0.3
     if p.kind == "baseline-trot":
         st = p.stance_time_s or 0.3
         offs = TROT_OFFSETS

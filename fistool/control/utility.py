@@ -40,7 +40,7 @@ from numpy.typing import NDArray
 from fistool.control.gait import GaitContext
 from fistool.control.state import STANCE, SWING
 from fistool.errors import ParameterError
-from fistool.fis.query import FISQuery, add_support, utilities_kernel
+from fistool.fis.query import FISQuery, add_support, utilities_kernel, utilities_kernel_3d
 from fistool.fis.sets import BACKWARD, FORWARD
 from fistool.fis.tables import FISTables
 from fistool.fis.threshold import marginal_utility_band
@@ -88,7 +88,16 @@ class UtilityParams:
             of 21 anymal_c runs stay up against 17 with the default, so it is not the default.
         workspace_margin_frac: layer 4 triggers within this fraction of the sweep range from its
             limit (a leg swung from the very edge of its workspace lifts poorly).
+        utility_dims: 2 computes U (eq. 7) and U* (eq. 6) from the areas of the sagittal
+            (Fx, Fz) FIS, as the paper does; 3 from the volumes of the (Fx, Fy, Fz) FIS (the
+            paper's future work). Touchdown ratios and push recovery stay sagittal either way.
+            With volumes, k copies of a set have k^3 times its measure rather than k^2, so the
+            same thresholds sit later in a stance: on go1 a leg at U = 0.15 has U* 0.52-0.70 with
+            three legs down (0.32-0.56 with areas), which puts the paper's U*_bar of 0.6-0.8
+            inside the range where layer 2 decides.
         fis_nodes: nodes per leg of the FIS tables built at start-up.
+        fis_nodes_3d: nodes per leg of the 3D tables when ``utility_dims`` is 3 (their
+            mixed-volume tensor grows as (legs x nodes)^3; U is interpolated between nodes).
         sweep_limit_frac: the stance workspace of those tables, ``|x| <= frac * hip height``
             (None: the whole reachable range). It sets U's and the trade-off ratios' ``lim``:
             go1 reaches 1.14 hip heights fore and aft, far into near-straight-leg
@@ -117,7 +126,9 @@ class UtilityParams:
     touchdown_ratio: float = 0.5
     touchdown_ratio_hind: float | None = None
     workspace_margin_frac: float = 0.08
+    utility_dims: int = 2
     fis_nodes: int = 30
+    fis_nodes_3d: int = 16
     sweep_limit_frac: float | None = None
     min_speed_mps: float = 0.05
     direction_hysteresis_mps: float = 0.15
@@ -142,8 +153,17 @@ class UtilityParams:
             v = getattr(self, name)
             if v is not None and not v > 0:
                 raise ParameterError(f"controller.utility.{name}", v, "a ratio > 0")
-        if self.fis_nodes < 5:
-            raise ParameterError("controller.utility.fis_nodes", self.fis_nodes, "an integer >= 5")
+        for name in ("fis_nodes", "fis_nodes_3d"):
+            if not getattr(self, name) >= 5:
+                raise ParameterError(
+                    f"controller.utility.{name}", getattr(self, name), "an integer >= 5"
+                )
+        if self.utility_dims not in (2, 3):
+            raise ParameterError(
+                "controller.utility.utility_dims",
+                self.utility_dims,
+                "2 (areas of the sagittal FIS, the paper's) or 3 (volumes of the 3D FIS)",
+            )
         if self.sweep_limit_frac is not None and not self.sweep_limit_frac > 0:
             raise ParameterError(
                 "controller.utility.sweep_limit_frac", self.sweep_limit_frac, "a fraction > 0"
@@ -173,8 +193,33 @@ RECOVERY_FIELDS = (
 
 
 @numba.njit(cache=True)
+def _utilities(
+    dims: int,
+    C2: FloatArray,
+    C3: FloatArray,
+    x0t: FloatArray,
+    deltat: FloatArray,
+    N: int,
+    mask: NDArray[np.bool_],
+    xt: FloatArray,
+    tdt: FloatArray,
+    dirs: NDArray[np.int64],
+    dtt: FloatArray,
+    Ut: FloatArray,
+    Ust: FloatArray,
+) -> None:
+    """U and U* from the 2D (areas) or 3D (volumes) tables."""
+    if dims == 3:
+        utilities_kernel_3d(C3, x0t, deltat, N, mask, xt, tdt, dirs, dtt, Ut, Ust)
+    else:
+        utilities_kernel(C2, x0t, deltat, N, mask, xt, tdt, dirs, dtt, Ut, Ust)
+
+
+@numba.njit(cache=True)
 def _liftoffs_tick(
+    dims: int,
     C: FloatArray,
+    C3: FloatArray,
     x0t: FloatArray,
     deltat: FloatArray,
     N: int,
@@ -248,9 +293,9 @@ def _liftoffs_tick(
     dirs = np.full(L, direction, dtype=np.int64)
     for k in range(n):
         l = tl[k]
-        xt[l], tdt[l], dtt[l], mask[l] = x[k], td_x[k], delta[k] / v, stance[k]
+        xt[l], tdt[l], dtt[l], mask[l] = x[k], td_x[k], deltat[l] / v, stance[k]
     Ut, Ust = np.empty(L), np.empty(L)
-    utilities_kernel(C, x0t, deltat, N, mask, xt, tdt, dirs, dtt, Ut, Ust)
+    _utilities(dims, C, C3, x0t, deltat, N, mask, xt, tdt, dirs, dtt, Ut, Ust)
     for k in range(n):
         U[k], Us[k] = Ut[tl[k]], Ust[tl[k]]
 
@@ -322,7 +367,7 @@ def _liftoffs_tick(
                     pending = True
             if pending:  # only worth a new query if another leg might lift this tick
                 mask[tl[k]] = False
-                utilities_kernel(C, x0t, deltat, N, mask, xt, tdt, dirs, dtt, Ut, Ust)
+                _utilities(dims, C, C3, x0t, deltat, N, mask, xt, tdt, dirs, dtt, Ut, Ust)
                 for j in range(n):
                     if stance[j]:
                         Us[j] = Ust[tl[j]]
@@ -408,6 +453,7 @@ def _touchdown_tick(
     td_nominal: FloatArray,
     area: FloatArray,
     xnodes: FloatArray,
+    xnodes_u: FloatArray,
     side: FloatArray,
     off_y: FloatArray,
     prm: FloatArray,
@@ -439,8 +485,8 @@ def _touchdown_tick(
     vcx, vcy = v_cmd[0], v_cmd[1]
     if prm[P_RECOVERY] > 0:
         x_td = _recovery(
-            H, x0t, deltat, N, normals, tl, delta, area, xnodes, prm, st, x, td_x, lo_cache,
-            rec, leg, x_td, remaining, c * (vcx - vx) + sn * (vcy - vy), stance,
+            H, x0t, deltat, N, normals, tl, delta, area, xnodes, xnodes_u, prm, st, x, td_x,
+            lo_cache, rec, leg, x_td, remaining, c * (vcx - vx) + sn * (vcy - vy), stance,
         )  # fmt: skip
     lat = -sn * (vx - vcx) + c * (vy - vcy)  # velocity error across the heading
     fwd = c * (vx - vcx) + sn * (vy - vcy)
@@ -468,6 +514,7 @@ def _recovery(
     delta: FloatArray,
     area: FloatArray,
     xnodes: FloatArray,
+    xnodes_u: FloatArray,
     prm: FloatArray,
     st: FloatArray,
     x: FloatArray,
@@ -491,7 +538,7 @@ def _recovery(
     horizon = max_h
     for k in range(n):
         if stance[k]:
-            x_lo = _liftoff_x(area, xnodes, lo_cache, td_x, prm[P_U_BAR], k, d)
+            x_lo = _liftoff_x(area, xnodes_u, lo_cache, td_x, prm[P_U_BAR], k, d)
             horizon = min(horizon, abs(x[k] - x_lo) / v)
     horizon = min(max(horizon, remaining + 0.05), max_h)
     mass = prm[P_MASS]
@@ -559,12 +606,29 @@ class UtilityScheduler:
     name = "utility"
 
     def __init__(
-        self, robot: RobotModel, tables: FISTables, p: UtilityParams, swing_time_s: float
+        self,
+        robot: RobotModel,
+        tables: FISTables,
+        p: UtilityParams,
+        swing_time_s: float,
+        utility_tables: FISTables | None = None,
     ) -> None:
+        """``tables``: the 2D tables (touchdown, recovery, and U/U* unless ``utility_tables``);
+        ``utility_tables``: 3D tables with mixed volumes for U and U* (``p.utility_dims`` 3)."""
         self.robot = robot
         self.tables = tables
         self.p = p
+        if tables.dims != 2:
+            raise ParameterError("tables", tables.dims, "2D tables (sagittal touchdown, recovery)")
+        if (utility_tables is not None) != (p.utility_dims == 3):
+            raise ParameterError(
+                "utility_tables",
+                None if utility_tables is None else utility_tables.dims,
+                "3D tables exactly when controller.utility.utility_dims is 3",
+            )
         q = FISQuery(tables)
+        self.utility_tables = utility_tables or tables
+        qu = q if utility_tables is None else FISQuery(utility_tables)
         n = len(robot.legs)
         self.tl = np.array([tables.leg_index(name) for name in robot.leg_names], dtype=np.int64)
         self.x_min = np.array([float(tables.x[l, 0]) for l in self.tl])
@@ -599,11 +663,18 @@ class UtilityScheduler:
         self.off_y = np.array([leg.foot_offset_y for leg in robot.legs])
         self.mass = robot.mass_kg
         self.h = robot.hip_height_m
-        # Tables the compiled tick reads.
-        self._C, self._H, self._normals = q.C, q.H, q.normals
+        # Tables the compiled tick reads: the 2D ones for touchdown and recovery, U's own
+        # (2D or 3D) for U, U* and where U reaches U_bar.
+        self._H, self._normals = q.H, q.normals
         self._x0t, self._deltat, self._N = q.x0, q.delta, tables.n_nodes
+        self._dims_u = qu.dims
+        self._C2 = qu.C if qu.dims == 2 else np.zeros((1, 1))
+        self._C3 = qu.C if qu.dims == 3 else np.zeros((1, 1, 1))
+        self._x0u, self._deltau, self._Nu = qu.x0, qu.delta, qu.N
+        ut = self.utility_tables
         self._xnodes = np.array([tables.x[l] for l in self.tl])
-        self._area = np.array([[tables.volume[d, l] for l in self.tl] for d in (FORWARD, BACKWARD)])
+        self._xnodes_u = np.array([ut.x[l] for l in self.tl])
+        self._area = np.array([[ut.volume[d, l] for l in self.tl] for d in (FORWARD, BACKWARD)])
         self._prm = np.array(
             [
                 p.utility_threshold,
@@ -646,10 +717,13 @@ class UtilityScheduler:
         if n < 3 or not 0 < p.utility_threshold < 1:
             return []
         band = marginal_utility_band(
-            self.tables,
+            self.utility_tables,
             {leg.name: leg.neighbours for leg in self.robot.legs},
             p.utility_threshold,
-            p.touchdown_ratio,
+            touchdown_x_m={
+                name: float(self.td_nominal[FORWARD, k])
+                for k, name in enumerate(self.robot.leg_names)
+            },
         )
         lo = min(r["three_fresh"] for r in band.values())
         hi = max(r["three_spent"] for r in band.values())
@@ -658,7 +732,8 @@ class UtilityScheduler:
         return [
             f"controller.utility.marginal_utility_threshold {p.marginal_utility_threshold} is "
             f"above {self.robot.name}'s three-leg U* band ({lo:.2f}-{hi:.2f} at U = "
-            f"{p.utility_threshold}; `fistool precompute {self.robot.name}`): layer 2 delays a lift-off "
+            f"{p.utility_threshold}{', 3D volumes' if self._dims_u == 3 else ''}; "
+            f"`fistool precompute {self.robot.name}`): layer 2 delays a lift-off "
             "with three legs down only while the other two are past U_bar themselves"
         ]
 
@@ -688,7 +763,7 @@ class UtilityScheduler:
         landed = np.array([st.landed for st in legs])
         since = np.array([st.since_s for st in legs])
         n_out = _liftoffs_tick(
-            self._C, self._x0t, self._deltat, self._N, self.tl, self.x_min, self.x_max,
+            self._dims_u, self._C2, self._C3, self._x0u, self._deltau, self._Nu, self.tl, self.x_min, self.x_max,
             self.margin_x, self.delta, self.neighbours, self._prm, self._st, self._since,
             self.td_x, self.x, self.U, self.Us, self.rule, self._plants, self._swing_dir,
             s.t_s, kin.R, kin.foot_pos, kin.hip_pos, s.base_lin_vel, ctx.surface_vel,
@@ -707,7 +782,8 @@ class UtilityScheduler:
         target = np.empty(3)
         _touchdown_tick(
             self._H, self._x0t, self._deltat, self._N, self._normals, self.tl, self.x_min,
-            self.x_max, self.delta, self.td_nominal, self._area, self._xnodes, self.side,
+            self.x_max, self.delta, self.td_nominal, self._area, self._xnodes, self._xnodes_u,
+            self.side,
             self.off_y, self._prm, self._st, self.x, self.td_x, self._swing_dir, self._lo_cache,
             self._rec, leg, s.t_s, st.since_s, float(st.liftoff_pos[2]), s.base_lin_vel,
             ctx.kin.hip_pos, ctx.v_cmd_world, stance, target,

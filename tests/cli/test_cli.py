@@ -50,7 +50,7 @@ def test_precompute_custom_urdf_3d(tmp_path: Path) -> None:
     )
     assert code == 0, err
     assert "3D" in text
-    assert "3 legs, spent" not in text  # U* tables are 2D only
+    assert "3 legs, spent" in text and "volumes of the 3D FIS" in text  # the U* band, from volumes
 
 
 def _bad(tmp_path: Path, name: str, text: str) -> str:

@@ -12,12 +12,13 @@ from fistool.control.state import STANCE, SWING, Command, RobotState
 from fistool.control.utility import (
     RULE_MARGINAL_HIGH,
     RULE_NEIGHBOUR,
+    RULE_SWING,
     RULE_UTILITY_HIGH,
     UtilityParams,
     UtilityScheduler,
 )
 from fistool.errors import ParameterError
-from fistool.fis import FISParams, precompute
+from fistool.fis import FISParams, FISQuery, precompute
 from fistool.fis.sets import BACKWARD, FORWARD
 from fistool.robot import load_robot
 
@@ -319,3 +320,53 @@ def test_a_threshold_above_the_robots_u_star_band_is_reported(go1):
     assert len(high.notes) == 1 and "0.56" in high.notes[0] and "go1" in high.notes[0]
     low = UtilityScheduler(robot, tables, UtilityParams(marginal_utility_threshold=0.5), 0.25)
     assert low.notes == []
+
+
+@pytest.fixture(scope="module")
+def go1_3d(go1):  # type: ignore[no-untyped-def]
+    robot, _ = go1
+    return precompute(robot, FISParams(n_nodes=16, hip_height_m=robot.hip_height_m, dims=3))
+
+
+def test_3d_volumes_put_the_papers_thresholds_where_layer_2_decides(go1, go1_3d):  # type: ignore[no-untyped-def]
+    """Sec. IV-A: a lower U*_bar lets a leg swing only while the other legs contribute much of
+    the FIS. RF swings; its neighbours LF and RH must stand; LH, the diagonal, is spent.
+
+    With volumes, U*_bar 0.6 holds LH while LF and RH are spent too and releases it while they
+    are fresh, and 0.8 releases it either way; with areas the same legs' U* stays below 0.6."""
+    from fistool.fis.threshold import utility_position
+
+    robot, tables = go1
+    modes = [STANCE, SWING, STANCE, STANCE]  # LF, RF, LH, RH
+    lh = robot.leg_names.index("LH")
+
+    def decide(threshold: float, others_spent: bool, dims: int) -> UtilityScheduler:
+        p = UtilityParams(marginal_utility_threshold=threshold, utility_dims=dims)
+        s = UtilityScheduler(robot, tables, p, 0.25, go1_3d if dims == 3 else None)
+        td = float(s.td_nominal[FORWARD][0])
+        s._since[:] = 0.0
+        s.td_x[:] = td
+        q = FISQuery(s.utility_tables)
+        spent = utility_position(q, 0, td, 0.12, FORWARD)  # U = 0.12 < U_bar
+        x = np.full(4, spent if others_spent else td)
+        x[lh] = spent
+        _settle(s, lambda t: _ctx(robot, x, modes=modes, t=t))
+        return s
+
+    held = decide(0.6, True, 3)
+    assert held.U[lh] == pytest.approx(0.12, abs=0.01)
+    assert held.rule[lh] == RULE_MARGINAL_HIGH and 0.6 < held.Us[lh] < 0.8
+    assert decide(0.6, False, 3).rule[lh] == RULE_SWING  # neighbours fresh: U* ~ 0.5
+    assert decide(0.8, True, 3).rule[lh] == RULE_SWING
+    flat = decide(0.6, True, 2)
+    assert flat.rule[lh] == RULE_SWING and flat.Us[lh] < 0.6
+
+
+def test_3d_utilities_need_their_tables(go1, go1_3d):  # type: ignore[no-untyped-def]
+    robot, tables = go1
+    with pytest.raises(ParameterError, match="utility_tables"):
+        UtilityScheduler(robot, tables, UtilityParams(utility_dims=3), 0.25)
+    with pytest.raises(ParameterError, match="utility_tables"):
+        UtilityScheduler(robot, tables, UtilityParams(utility_dims=2), 0.25, go1_3d)
+    with pytest.raises(ParameterError, match="utility_dims"):
+        UtilityParams(utility_dims=4)

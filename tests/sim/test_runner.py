@@ -172,33 +172,30 @@ def test_utility_controller_keeps_the_board_leg_still_on_a_split_walkway():
 
 
 @pytest.mark.parametrize(
-    ("threshold", "gait_slow"), [(0.5, "three-beat"), (0.8, "trot")], ids=["mu50", "mu80"]
+    ("threshold", "gait_slow"), [(0.6, "three-beat"), (0.7, "trot")], ids=["mu60", "mu70"]
 )
 def test_gait_emerges_from_the_marginal_utility_threshold_and_speed(tmp_path, threshold, gait_slow):
-    """Fig. 5's direction on go1 (paper geometry: sweep capped at 0.8 hip heights, touchdown
-    ratio 0.9): a low U*_bar holds a diagonal partner back at 0.3 m/s (three beats), a high one
-    lets the pair go together (trot); at 0.6 m/s both trot. Nothing in the controller names a
-    gait. With the square friction pyramid, as in ``gait-grid`` (with the clipped one the
-    low-threshold run rolls over at 4.6 s)."""
+    """Fig. 5's direction on go1 with U and U* from 3D volumes, at the paper's thresholds: both
+    trot at 0.6 m/s; back at 0.3 m/s U*_bar 0.6 holds a diagonal partner (three beats, the
+    paper's "half-trot") and 0.7 lets the pair go together (trot). Nothing in the controller
+    names a gait."""
     from fistool.analysis.report import analyze
     from fistool.log.record import run_and_log
 
     sets = [
-        "duration_s=24",
+        "duration_s=26",
         "world.belts=[{name='belt', ramp_s=1.0, speed=[{t_s=0.5, speed_mps=0.3}, "
-        "{t_s=13.0, speed_mps=0.6}]}]",
-        "controller.utility.touchdown_ratio=0.9",
-        "controller.utility.sweep_limit_frac=0.8",
+        "{t_s=6.0, speed_mps=0.6}, {t_s=14.0, speed_mps=0.3}]}]",
         "sensor_noise.joint_pos_rad=0.0001",
-        "controller.balance.friction_pyramid=square",
+        "controller.utility.utility_dims=3",
         f"controller.utility.marginal_utility_threshold={threshold}",
     ]
     log = tmp_path / "ramp.mcap"
     run_and_log("speed-ramp-mu60", sets, robot="go1", seed=1, out=log)
     s = analyze(log).summary
     assert not s["fell"]
-    slow, fast = s["segments"][1], s["segments"][2]
-    assert slow["walking_speed_mps"] == pytest.approx(0.3)
+    fast, slow = s["segments"][2], s["segments"][3]
     assert fast["walking_speed_mps"] == pytest.approx(0.6)
-    assert slow["gait"] == gait_slow and slow["strides"] >= 8
+    assert slow["walking_speed_mps"] == pytest.approx(0.3)
     assert fast["gait"] == "trot" and fast["beats"] == 2
+    assert slow["gait"] == gait_slow and slow["strides"] >= 8
