@@ -74,7 +74,7 @@ class UtilityParams:
             ``fistool precompute``): with three legs down a leg at ``U = 0.15`` has U* between
             0.33 and 0.56 on go1 (0.28-0.61 on anymal_c) while the other two are not past
             ``U_bar`` themselves, so values above that band delay a lift-off there only when
-            they are.
+            they are; with ``utility_dims = 3`` the band is 0.52-0.70 on go1.
         touchdown_ratio: braking/propelling FIS ratio at touchdown (0.9 in the paper; 0.5 here:
             with 0.9, go1 and anymal_c landed their feet so far ahead (0.19 m and 0.24 m from
             the hip) that they fell within 2-7 s in 5 of 8 treadmill runs, none with 0.5).

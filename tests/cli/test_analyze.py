@@ -184,12 +184,12 @@ def test_unknown_suite_name() -> None:
 
 
 def test_the_runs_notes_reach_the_report(tmp_path: Path) -> None:
-    # go1's identical legs give a three-leg U* of 1 - (2/3)^2 with the others at U_bar: the run
-    # tells that U*_bar 0.7 is above it.
+    # With 3D volumes go1's three-leg U* band at U_bar is 0.52-0.70 (same-side legs identical,
+    # left and right mirrored): the run tells that U*_bar 0.8 is above it.
     log = tmp_path / "u.mcap"
-    run_and_log("speed-ramp-mu70", ["duration_s=0.2"], robot="go1", out=log)
+    run_and_log("speed-ramp-mu80", ["duration_s=0.2"], robot="go1", out=log)
     code, text, err = run("analyze", "log", str(log), "--out", str(tmp_path / "r"), "--no-figures")
     assert code == 0, err
     notes = json.loads((tmp_path / "r" / "summary.json").read_text())["notes"]
-    assert len(notes) == 1 and "three-leg U* band (0.32-0.56" in notes[0]
-    assert "note       controller.utility.marginal_utility_threshold 0.7" in text
+    assert len(notes) == 1 and "three-leg U* band (0.52-0.70 at U = 0.15, 3D volumes" in notes[0]
+    assert "note       controller.utility.marginal_utility_threshold 0.8" in text
