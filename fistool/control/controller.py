@@ -95,27 +95,20 @@ def make_scheduler(robot: RobotModel, p: ControllerParams) -> tuple[GaitSchedule
     if p.kind == "stand":
         return StandScheduler(), p.stance_time_s or 0.3
     if p.kind == "utility":
-        from fistool.fis.tables import FISParams, precompute
+        from fistool.fis.tables import FISParams, FISTables, precompute
 
-        tables = precompute(
-            robot,
-            FISParams(
-                n_nodes=p.utility.fis_nodes,
+        def tables_for(nodes: int, dims: int) -> FISTables:
+            params = FISParams(
+                n_nodes=nodes,
                 hip_height_m=robot.hip_height_m,
                 sweep_limit_frac=p.utility.sweep_limit_frac,
-            ),
-        )
-        tables_3d = None
-        if p.utility.utility_dims == 3:
-            tables_3d = precompute(
-                robot,
-                FISParams(
-                    n_nodes=p.utility.fis_nodes_3d,
-                    hip_height_m=robot.hip_height_m,
-                    sweep_limit_frac=p.utility.sweep_limit_frac,
-                    dims=3,
-                ),
+                dims=dims,
             )
+            return precompute(robot, params)
+
+        u = p.utility
+        tables = tables_for(u.fis_nodes, 2)
+        tables_3d = tables_for(u.fis_nodes_3d, 3) if u.utility_dims == 3 else None
         sched = UtilityScheduler(robot, tables, p.utility, p.swing_time_s, tables_3d)
         return sched, p.stance_time_s or 0.3
     if p.kind == "baseline-trot":

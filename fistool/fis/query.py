@@ -73,6 +73,32 @@ def table_row(
 
 
 @numba.njit(cache=True)
+def stance_rows(
+    x0: FloatArray,
+    delta: FloatArray,
+    N: int,
+    stance: NDArray[np.bool_],
+    x: FloatArray,
+    direction: NDArray[np.int64],
+    dt: FloatArray,
+) -> tuple[NDArray[np.int64], NDArray[np.int64], FloatArray]:
+    """The stance legs, and the table rows ``R`` with weights ``w`` of their FIS: stance leg k
+    is ``w[k] P_R[k] + w[S + k] P_R[S + k]`` (its two bracketing nodes, times its dt)."""
+    L = len(stance)
+    legs = np.flatnonzero(stance)
+    S = len(legs)
+    R = np.empty(2 * S, dtype=np.int64)
+    w = np.empty(2 * S)
+    for k in range(S):
+        l = legs[k]
+        r, t = table_row(x0, delta, N, L, l, x[l], direction[l])
+        R[k], R[S + k] = r, r + 1
+        w[S + k] = t * dt[l]
+        w[k] = dt[l] - w[S + k]
+    return legs, R, w
+
+
+@numba.njit(cache=True)
 def utilities_kernel(
     C: FloatArray,
     x0: FloatArray,
@@ -91,20 +117,12 @@ def utilities_kernel(
     Arguments as :meth:`FISQuery.evaluate`, all ``(L,)``; ``C`` the cumulative mixed-area table.
     """
     L = len(stance)
-    legs = np.flatnonzero(stance)
-    S = len(legs)
     U[:] = np.nan
     Us[:] = np.nan
+    legs, R, w = stance_rows(x0, delta, N, stance, x, direction, dt)
+    S = len(legs)
     if S == 0:
         return 0.0
-    R = np.empty(2 * S, dtype=np.int64)
-    w = np.empty(2 * S)
-    for k in range(S):
-        l = legs[k]
-        r, t = table_row(x0, delta, N, L, l, x[l], direction[l])
-        R[k], R[S + k] = r, r + 1
-        w[S + k] = t * dt[l]
-        w[k] = dt[l] - w[S + k]
     wy = np.empty(2 * S)  # each row's share of w^T C w
     total = 0.0
     for i in range(2 * S):
@@ -130,19 +148,20 @@ def utilities_kernel(
 
 @numba.njit(cache=True)
 def _cubic(C: FloatArray, R: NDArray[np.int64], w: FloatArray, skip: int) -> float:
-    """``sum C[R_i, R_j, R_k] w_i w_j w_k`` over the entries of every leg but ``skip``
-    (entries ``2 m`` and ``2 m + 1`` belong to stance leg m; -1 skips none)."""
+    """``sum C[R_i, R_j, R_k] w_i w_j w_k`` over the entries of every stance leg but ``skip``
+    (the :func:`stance_rows` layout: entries m and S + m are stance leg m's; -1 skips none)."""
     n = len(R)
+    S = n // 2
     acc = 0.0
     for i in range(n):
-        if i // 2 == skip:
+        if i % S == skip:
             continue
         for j in range(n):
-            if j // 2 == skip:
+            if j % S == skip:
                 continue
             wij = w[i] * w[j]
             for k in range(n):
-                if k // 2 != skip:
+                if k % S != skip:
                     acc += C[R[i], R[j], R[k]] * wij * w[k]
     return acc
 
@@ -175,26 +194,18 @@ def utilities_kernel_3d(
     """:func:`utilities_kernel` on 3D tables (``C`` the cumulative mixed-volume tensor);
     returns the combined volume."""
     L = len(stance)
-    legs = np.flatnonzero(stance)
-    S = len(legs)
     U[:] = np.nan
     Us[:] = np.nan
+    legs, R, w = stance_rows(x0, delta, N, stance, x, direction, dt)
+    S = len(legs)
     if S == 0:
         return 0.0
-    R = np.empty(2 * S, dtype=np.int64)
-    w = np.empty(2 * S)
-    for k in range(S):
-        l = legs[k]
-        r, t = table_row(x0, delta, N, L, l, x[l], direction[l])
-        R[2 * k], R[2 * k + 1] = r, r + 1
-        w[2 * k + 1] = t * dt[l]
-        w[2 * k] = dt[l] - w[2 * k + 1]
     total = _cubic(C, R, w, -1)
     for k in range(S):
         l = legs[k]
         rest = _cubic(C, R, w, k)
         Us[l] = 1.0 - rest / total if total > 0 else 0.0
-        own = _cubic_pair(C, R[2 * k], w[2 * k], w[2 * k + 1])
+        own = _cubic_pair(C, R[k], w[k], w[S + k])
         r0, t0 = table_row(x0, delta, N, L, l, touchdown_x[l], direction[l])
         ref = _cubic_pair(C, r0, 1.0 - t0, t0)  # V(P_l(x_touchdown))
         U[l] = own / (dt[l] ** 3) / ref if ref > 0 else 0.0
