@@ -139,6 +139,9 @@ class FISTables:
         L, N = len(self.legs), self.params.n_nodes
         if self.x.shape != (L, N) or self.volume.shape != (2, L, N):
             raise ValueError("FISTables arrays disagree with legs x nodes")
+        d = self.params.dims
+        if self.mixed.ndim != d or (self.mixed.size and self.mixed.shape != (L * N,) * d):
+            raise ValueError(f"mixed {self.mixed.shape}, expected {(L * N,) * d} for {d}D tables")
         for k in (
             "x",
             "spacing_m",

@@ -48,3 +48,23 @@ def test_truncated_and_foreign_npz(go1_tables, tmp_path) -> None:  # type: ignor
         load_tables(q)
     with pytest.raises(TableFileError, match="no such file"):
         load_tables(tmp_path / "missing.npz")
+
+
+def test_3d_round_trip_keeps_the_mixed_volumes_and_a_wrong_tensor_is_refused(go1, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from fistool import FISQuery, precompute
+
+    T = precompute(go1, FISParams(n_nodes=5, dims=3))
+    assert T.mixed.shape == (20, 20, 20)
+    p = save_tables(T, tmp_path / "t3.npz")
+    back = load_tables(p, robot="go1", params=T.params)
+    assert np.array_equal(back.mixed, T.mixed)
+    x = T.x[:, 2]
+    assert FISQuery(back).evaluate(np.ones(4, bool), x, T.x[:, -1], 0, 0.01).combined_volume > 0
+    # A tensor of the wrong shape (a hand-edited or mixed-up file) is a table-file error.
+    with np.load(p) as z:
+        arrays = dict(z)
+    arrays["mixed"] = arrays["mixed"][:10, :10, :10]
+    bad = tmp_path / "bad3.npz"
+    np.savez(bad, **arrays)
+    with pytest.raises(TableFileError):
+        load_tables(bad)
