@@ -21,6 +21,7 @@ from fistool.sim.scenario import Belt, Board, SpeedPoint, World
 FloatArray = NDArray[np.float64]
 BOX_THICKNESS_M = 0.05
 GROUND = "ground"
+WORLD_PRIORITY = 1  # above the robot geoms (0): the surface sets the contact's friction
 
 
 @dataclass(frozen=True)
@@ -67,6 +68,9 @@ def add_world(
         friction=[mu, 0.005, 0.0001],
         condim=3,
         solref=[params.contact_timeconst_s, 1.0],
+        # MuJoCo mixes two geoms' friction by their maximum, so a slippery ground under a
+        # foot of friction 0.6 would still grip at 0.6: the world's geoms take precedence.
+        priority=WORLD_PRIORITY,
     )
     light = spec.worldbody.add_light(pos=[0, 0, 6], dir=[0.3, 0.2, -1])
     light.type = mujoco.mjtLightType.mjLIGHT_DIRECTIONAL

@@ -86,3 +86,29 @@ def test_leash_pulls_only_when_taut():
     )
     _, t2, _ = damped.force(2.0, np.zeros(3), np.zeros(3))
     assert t2 == pytest.approx(100.0 + 10.0 * 0.5, rel=1e-3)  # stretching at the handle's speed
+
+
+@pytest.mark.parametrize(("ground_mu", "slides"), [(0.1, True), (0.8, False)])
+def test_the_grounds_friction_is_the_one_that_acts(go1, ground_mu, slides):
+    # A box of friction 1.0 on a 0.3 slope (gravity tilted): Coulomb says it slides where the
+    # ground's mu is below 0.3 and sticks above. MuJoCo alone would mix the two frictions by
+    # their maximum (1.0) and hold it in both cases.
+    spec = mujoco.MjSpec()
+    add_world(spec, World(mu=ground_mu), go1, np.zeros((4, 2)), SimParams())
+    slope = 0.3
+    g = 9.81 / np.hypot(1.0, slope)
+    spec.option.gravity = [g * slope, 0.0, -g]
+    body = spec.worldbody.add_body(pos=[0, 0, 0.045])
+    body.add_freejoint()
+    body.add_geom(
+        type=mujoco.mjtGeom.mjGEOM_BOX, size=[0.1, 0.1, 0.04], mass=2.0, friction=[1.0, 0.005, 1e-4]
+    )
+    m = spec.compile()
+    d = mujoco.MjData(m)
+    mujoco.mj_step(m, d, 1000)  # 1 s at MuJoCo's default 2 ms
+    moved = d.qpos[0]
+    if slides:
+        # a = g (slope - mu) along the slope: 0.5 a t^2 = 0.93 m in 1 s; contact softness costs a bit
+        assert moved > 0.5 * 0.5 * g * (slope - ground_mu)
+    else:
+        assert abs(moved) < 0.01
