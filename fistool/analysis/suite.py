@@ -24,15 +24,14 @@ import operator
 import os
 import re
 import time
-import tomllib
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from fistool.config import Seed, from_dict, read_toml
 from fistool.errors import FistoolError, ScenarioError
-from fistool.sim.config import from_dict
 from fistool.sim.scenario import find_experiment_file, parse_value
 
 _EXPECT = re.compile(r"^\s*([A-Za-z0-9_.\-]+)\s*(==|=|!=|<=|>=|<|>)\s*(.+?)\s*$")
@@ -55,7 +54,7 @@ class SuiteRun:
     scenario: str
     robot: str | None = None
     controller: str | None = None
-    seed: int | None = None
+    seed: Seed | None = None
     set: tuple[str, ...] = ()
     expect: tuple[str, ...] = ()
 
@@ -119,12 +118,7 @@ def load_suite(name_or_file: str) -> tuple[Suite, dict[str, list[Expectation]]]:
     """Read and validate a suite, expectations included (before anything runs)."""
     path = find_suite(name_or_file)
     file = str(path)
-    try:
-        data = tomllib.loads(path.read_text())
-    except OSError as err:
-        raise ScenarioError(file, "", f"cannot read: {err.strerror}") from err
-    except tomllib.TOMLDecodeError as err:
-        raise ScenarioError(file, "", f"TOML syntax error: {err}") from err
+    data = read_toml(path, "suite file")
     if "suite" not in data:
         raise ScenarioError(
             file,

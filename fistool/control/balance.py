@@ -16,12 +16,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Annotated, Any
 
 import daqp
 import numpy as np
 from numpy.typing import NDArray
 
+from fistool.config import Bounds, NonNegative, Positive
 from fistool.errors import ParameterError
 
 FloatArray = NDArray[np.float64]
@@ -62,20 +63,20 @@ class BalanceGains:
         regularization: weight of ``||F||^2`` against the wrench error (normalised by m g).
     """
 
-    kp_height: float = 150.0
-    kd_height: float = 25.0
-    kp_xy: float = 20.0
-    kd_xy: float = 8.0
-    kp_lateral: float | None = None
-    kd_lateral: float | None = None
-    max_xy_error_m: float = 0.1
-    kp_att: float = 200.0
-    kd_att: float = 30.0
-    friction_margin: float = 0.8
+    kp_height: NonNegative = 150.0
+    kd_height: NonNegative = 25.0
+    kp_xy: NonNegative = 20.0
+    kd_xy: NonNegative = 8.0
+    kp_lateral: NonNegative | None = None
+    kd_lateral: NonNegative | None = None
+    max_xy_error_m: NonNegative = 0.1
+    kp_att: NonNegative = 200.0
+    kd_att: NonNegative = 30.0
+    friction_margin: Annotated[float, Bounds(0.0, 1.0, low_open=True)] = 0.8
     friction_pyramid: str = "clipped"
-    fz_min_frac: float = 0.05
-    fz_max_frac: float = 2.0
-    regularization: float = 1e-4
+    fz_min_frac: NonNegative = 0.05
+    fz_max_frac: Positive = 2.0
+    regularization: Annotated[float, Bounds(0.0, 1e3)] = 1e-4
 
     def __post_init__(self) -> None:
         if self.friction_pyramid not in FRICTION_PYRAMIDS:

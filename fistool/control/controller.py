@@ -13,11 +13,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from fistool.config import Bounds, Fraction, NonNegative, Positive
 from fistool.control.balance import GRAVITY, BalanceGains, ForceQP
 from fistool.control.gait import (
     TROT_OFFSETS,
@@ -37,6 +38,7 @@ from fistool.robot.model import RobotModel
 
 FloatArray = NDArray[np.float64]
 CONTROLLERS = ("stand", "baseline-trot", "baseline-walk", "utility")
+Duration = Annotated[float, Bounds(0.0, 10.0, low_open=True)]  # s: one swing or stance phase
 
 
 @dataclass(frozen=True)
@@ -62,16 +64,16 @@ class ControllerParams:
     """
 
     kind: str = "baseline-trot"
-    swing_time_s: float = 0.25
-    stance_time_s: float | None = None
-    step_height_m: float | None = None
-    raibert_gain: float = 0.5
-    max_step_frac: float = 0.6
-    start_delay_s: float = 0.3
-    swing_kp_per_kg: float = 40.0
-    early_contact_phase: float = 0.6
-    swing_damping_ratio: float = 0.7
-    surface_filter_hz: float = 5.0
+    swing_time_s: Duration = 0.25
+    stance_time_s: Duration | None = None
+    step_height_m: Positive | None = None
+    raibert_gain: NonNegative = 0.5
+    max_step_frac: Positive = 0.6
+    start_delay_s: NonNegative = 0.3
+    swing_kp_per_kg: Positive = 40.0
+    early_contact_phase: Fraction = 0.6
+    swing_damping_ratio: NonNegative = 0.7
+    surface_filter_hz: Positive = 5.0
     balance: BalanceGains = field(default_factory=BalanceGains)
     utility: UtilityParams = field(default_factory=UtilityParams)
 

@@ -32,11 +32,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Annotated
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from fistool.config import Bounds, Fraction, NonNegative, Positive
 from fistool.control.gait import GaitContext
 from fistool.control.state import STANCE, SWING
 from fistool.errors import ParameterError
@@ -121,25 +123,25 @@ class UtilityParams:
             it because the nominal touchdown was already feasible).
     """
 
-    utility_threshold: float = 0.15
-    marginal_utility_threshold: float = 0.7
-    touchdown_ratio: float = 0.5
-    touchdown_ratio_hind: float | None = None
-    workspace_margin_frac: float = 0.08
+    utility_threshold: Fraction = 0.15
+    marginal_utility_threshold: Fraction = 0.7
+    touchdown_ratio: Positive = 0.5
+    touchdown_ratio_hind: Positive | None = None
+    workspace_margin_frac: Fraction = 0.08
     utility_dims: int = 2
-    fis_nodes: int = 30
-    fis_nodes_3d: int = 16
-    sweep_limit_frac: float | None = None
-    min_speed_mps: float = 0.05
-    direction_hysteresis_mps: float = 0.15
-    speed_filter_hz: float = 0.5
+    fis_nodes: Annotated[int, Bounds(5, 200)] = 30
+    fis_nodes_3d: Annotated[int, Bounds(5, 25)] = 16
+    sweep_limit_frac: Positive | None = None
+    min_speed_mps: Positive = 0.05
+    direction_hysteresis_mps: NonNegative = 0.15
+    speed_filter_hz: Positive = 0.5
     recovery: bool = True
-    recovery_margin_frac: float = 0.05
-    max_horizon_s: float = 0.6
-    capture_point_gain: float = 1.0
-    lateral_step_in_frac: float = 0.5
-    lateral_step_out_frac: float = 1.0
-    sagittal_feedback_gain: float = 1.0
+    recovery_margin_frac: NonNegative = 0.05
+    max_horizon_s: Annotated[float, Bounds(0.0, 10.0, low_open=True)] = 0.6
+    capture_point_gain: NonNegative = 1.0
+    lateral_step_in_frac: NonNegative = 0.5
+    lateral_step_out_frac: NonNegative = 1.0
+    sagittal_feedback_gain: NonNegative = 1.0
 
     def __post_init__(self) -> None:
         for name in ("lateral_step_in_frac", "lateral_step_out_frac"):

@@ -10,9 +10,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from fistool.config import to_dict
 from fistool.errors import LogFormatError
 from fistool.log.writer import McapSink, check_log_path
-from fistool.sim.config import to_dict
 from fistool.sim.runner import RunSummary, ScenarioRun
 from fistool.sim.scenario import Scenario, load_scenario
 

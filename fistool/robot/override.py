@@ -13,6 +13,7 @@ Example (every key optional)::
 
 from __future__ import annotations
 
+import math
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -20,7 +21,8 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-from fistool.errors import RobotModelError
+from fistool.config import read_toml
+from fistool.errors import RobotModelError, ScenarioError
 
 _KEYS = {"feet", "hip_height_m", "mu", "torque_limits_Nm", "joint_limits_rad"}
 
@@ -53,16 +55,21 @@ class RobotOverride:
 
 
 def _pair(src: str, key: str, joint: str, v: Any, symmetric: bool) -> tuple[float, float]:
-    if symmetric and isinstance(v, int | float) and not isinstance(v, bool):
+    if symmetric and isinstance(v, int | float) and not isinstance(v, bool) and 0 < v < math.inf:
         return (-float(v), float(v))
     if (
         isinstance(v, list)
         and len(v) == 2
         and all(isinstance(x, int | float) and not isinstance(x, bool) for x in v)
+        and all(math.isfinite(x) for x in v)
         and v[0] < v[1]
     ):
         return (float(v[0]), float(v[1]))
-    want = "a number or [lo, hi] with lo < hi" if symmetric else "[lower, upper] with lower < upper"
+    want = (
+        "a positive number or [lo, hi] with lo < hi"
+        if symmetric
+        else "[lower, upper] with lower < upper"
+    )
     raise RobotModelError(src, f"{key}.{joint} = {v!r}: expected {want}")
 
 
@@ -80,8 +87,10 @@ def parse_override(data: dict[str, Any], src: str) -> RobotOverride:
         raise RobotModelError(src, "feet must be a non-empty list of frame names")
     for key in ("hip_height_m", "mu"):
         v = data.get(key)
-        if v is not None and (not isinstance(v, int | float) or isinstance(v, bool) or v <= 0):
-            raise RobotModelError(src, f"{key} = {v!r}: expected a positive number")
+        if v is not None and (
+            not isinstance(v, int | float) or isinstance(v, bool) or not 0 < v < math.inf
+        ):
+            raise RobotModelError(src, f"{key} = {v!r}: expected a positive finite number")
     tl = data.get("torque_limits_Nm", {})
     jl = data.get("joint_limits_rad", {})
     for key, tab in (("torque_limits_Nm", tl), ("joint_limits_rad", jl)):
@@ -103,14 +112,12 @@ def parse_override(data: dict[str, Any], src: str) -> RobotOverride:
 def load_override(path: str | Path) -> RobotOverride:
     """Read a robot override TOML file."""
     p = Path(path)
+    if not p.exists():
+        raise RobotModelError(str(p), "override file not found")
     try:
-        data = tomllib.loads(p.read_text())
-    except FileNotFoundError as err:
-        raise RobotModelError(str(p), "override file not found") from err
-    except (OSError, UnicodeDecodeError) as err:
-        raise RobotModelError(str(p), f"cannot read override file: {err}") from err
-    except tomllib.TOMLDecodeError as err:
-        raise RobotModelError(str(p), f"not valid TOML: {err}") from err
+        data = read_toml(p, "robot override")
+    except ScenarioError as err:
+        raise RobotModelError(str(p), err.expected) from err
     return parse_override(data, str(p))
 
 

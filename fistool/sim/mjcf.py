@@ -12,12 +12,14 @@ limits; joint limits are the leg's (so an injured leg's restricted range holds i
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Annotated
 
 import mujoco
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from fistool.config import Bounds, NonNegative
 from fistool.errors import SimulationError
 from fistool.robot.collision import RobotCollisions, robot_collisions
 from fistool.robot.model import RobotModel
@@ -41,11 +43,11 @@ class SimParams:
         solver_iterations: constraint solver iterations.
     """
 
-    contact_timeconst_s: float = 0.005
-    impratio: float = 10.0
-    joint_armature_kgm2: float = 0.01
-    joint_damping_Nms: float = 0.1
-    solver_iterations: int = 50
+    contact_timeconst_s: Annotated[float, Bounds(1e-4, 1.0)] = 0.005
+    impratio: Annotated[float, Bounds(1e-3, 1e3)] = 10.0
+    joint_armature_kgm2: NonNegative = 0.01
+    joint_damping_Nms: NonNegative = 0.1
+    solver_iterations: Annotated[int, Bounds(1, 1000)] = 50
 
 
 @dataclass

@@ -14,32 +14,51 @@ from __future__ import annotations
 import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
+from fistool.config import (
+    Bounds,
+    Fraction,
+    NonNegative,
+    Positive,
+    Seed,
+    Speed,
+    from_dict,
+    parse_toml,
+    read_config_text,
+    read_toml,
+    set_dotted,
+)
 from fistool.control.controller import CONTROLLERS, ControllerParams
 from fistool.errors import ScenarioError
-from fistool.sim.config import from_dict, set_dotted
 from fistool.sim.mjcf import SimParams
 
 LEG_NAMES = ("LF", "RF", "LH", "RH")
+MAX_DURATION_S = 3600.0  # an hour of simulated time: ~2 M ticks, the log a few GB
+RATE_RANGE_HZ = (50.0, 20000.0)
+RateHz = Annotated[float, Bounds(*RATE_RANGE_HZ)]
+YawRate = Annotated[float, Bounds(-20.0, 20.0)]  # rad/s
+Height = Annotated[float, Bounds(0.0, 10.0)]  # m, top of a belt or board over the floor
+Friction = Annotated[float, Bounds(0.0, 10.0)]  # Coulomb coefficient (0: ice)
+Impulse = Annotated[float, Bounds(-1e4, 1e4)]  # N s per axis: far beyond any robot's recovery
 
 
 @dataclass(frozen=True)
 class CommandSegment:
     """From ``t_s`` on, command this body velocity (until the next segment)."""
 
-    t_s: float
-    vx_mps: float = 0.0
-    vy_mps: float = 0.0
-    yaw_rate_rps: float = 0.0
+    t_s: NonNegative
+    vx_mps: Speed = 0.0
+    vy_mps: Speed = 0.0
+    yaw_rate_rps: YawRate = 0.0
 
 
 @dataclass(frozen=True)
 class SpeedPoint:
     """From ``t_s`` on, run the belt at ``speed_mps`` (positive: surface moves toward -x)."""
 
-    t_s: float
-    speed_mps: float
+    t_s: NonNegative
+    speed_mps: Speed
 
 
 @dataclass(frozen=True)
@@ -56,9 +75,9 @@ class Belt:
     name: str = "belt"
     x_range_m: tuple[float, float] = (-30.0, 30.0)
     y_range_m: tuple[float, float] = (-1.0, 1.0)
-    height_m: float = 0.002
+    height_m: Height = 0.002
     speed: tuple[SpeedPoint, ...] = ()
-    ramp_s: float = 0.5
+    ramp_s: NonNegative = 0.5
 
     def __post_init__(self) -> None:
         _check_range("world.belts.x_range_m", self.x_range_m)
@@ -79,8 +98,8 @@ class Board:
     under_legs: tuple[str, ...] = ()
     x_range_m: tuple[float, float] | None = None
     y_range_m: tuple[float, float] | None = None
-    pad_m: tuple[float, float] = (0.25, 0.08)
-    height_m: float = 0.03
+    pad_m: tuple[NonNegative, NonNegative] = (0.25, 0.08)
+    height_m: Height = 0.03
 
     def __post_init__(self) -> None:
         for leg in self.under_legs:
@@ -101,9 +120,18 @@ class World:
     """The ground, belts and boards. ``mu`` defaults to the robot's friction coefficient."""
 
     ground: bool = True
-    mu: float | None = None
+    mu: Friction | None = None
     belts: tuple[Belt, ...] = ()
     boards: tuple[Board, ...] = ()
+
+    def __post_init__(self) -> None:
+        for key, items in (("world.belts", self.belts), ("world.boards", self.boards)):
+            names = [b.name for b in items]
+            dup = sorted({n for n in names if names.count(n) > 1})
+            if dup:
+                raise ScenarioError(
+                    "", f"{key}.name", f"names must be unique; repeated: {', '.join(dup)}"
+                )
 
 
 @dataclass(frozen=True)
@@ -114,9 +142,9 @@ class Push:
     y left); ``"world"`` in the world frame.
     """
 
-    t_s: float
-    impulse_Ns: tuple[float, float, float]
-    duration_s: float = 0.1
+    t_s: NonNegative
+    impulse_Ns: tuple[Impulse, Impulse, Impulse]
+    duration_s: Annotated[float, Bounds(0.0, 10.0, low_open=True)] = 0.1
     frame: str = "body"
 
     def __post_init__(self) -> None:
@@ -136,13 +164,13 @@ class Leash:
     point) and walks along the waypoints at ``speed_mps`` from ``start_s``.
     """
 
-    rest_length_m: float = 1.0
-    stiffness_Npm: float = 150.0
-    damping_Nspm: float = 15.0
+    rest_length_m: Positive = 1.0
+    stiffness_Npm: NonNegative = 150.0
+    damping_Nspm: NonNegative = 15.0
     attach_base_m: tuple[float, float, float] | None = None
     path_m: tuple[tuple[float, float, float], ...] = ()
-    speed_mps: float = 0.4
-    start_s: float = 1.0
+    speed_mps: Annotated[float, Bounds(0.0, 20.0)] = 0.4
+    start_s: NonNegative = 1.0
 
     def __post_init__(self) -> None:
         if self.rest_length_m <= 0 or self.stiffness_Npm < 0 or self.damping_Nspm < 0:
@@ -156,7 +184,7 @@ class Injury:
     """One leg's range of motion restricted to ``standing +- half_range_rad`` (sim and FIS)."""
 
     leg: str
-    half_range_rad: float = 0.15
+    half_range_rad: Annotated[float, Bounds(0.0, 3.1416, low_open=True)] = 0.15
 
     def __post_init__(self) -> None:
         if self.leg not in LEG_NAMES:
@@ -173,22 +201,27 @@ class Injury:
 class SensorNoise:
     """Standard deviations of white noise added to the controller's state (SI units)."""
 
-    base_vel_mps: float = 0.0
-    base_omega_rps: float = 0.0
-    joint_pos_rad: float = 0.0
-    joint_vel_rps: float = 0.0
+    base_vel_mps: NonNegative = 0.0
+    base_omega_rps: NonNegative = 0.0
+    joint_pos_rad: NonNegative = 0.0
+    joint_vel_rps: NonNegative = 0.0
 
 
 @dataclass(frozen=True)
 class Rates:
     """Control and physics rates, Hz; physics must be an integer multiple of control."""
 
-    control_hz: float = 500.0
-    physics_hz: float = 1000.0
+    control_hz: RateHz = 500.0
+    physics_hz: RateHz = 1000.0
 
     def __post_init__(self) -> None:
-        if self.control_hz <= 0 or self.physics_hz <= 0:
-            raise ScenarioError("", "rates", "control_hz and physics_hz must be > 0")
+        lo, hi = RATE_RANGE_HZ
+        for name in ("control_hz", "physics_hz"):
+            v = getattr(self, name)
+            if not lo <= v <= hi:
+                raise ScenarioError(
+                    "", f"rates.{name}", f"expected in [{lo:g}, {hi:g}] Hz, got {v!r}"
+                )
         ratio = self.physics_hz / self.control_hz
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise ScenarioError(
@@ -203,7 +236,7 @@ class FallCriteria:
     """A fall: base lower than ``min_height_frac`` of its standing height above the surface,
     or (``non_foot_contact``) any part but a foot touching the world."""
 
-    min_height_frac: float = 0.5
+    min_height_frac: Fraction = 0.5
     non_foot_contact: bool = True
 
 
@@ -223,11 +256,11 @@ class Scenario:
     name: str = ""
     description: str = ""
     robot: str = "go1"
-    duration_s: float = 10.0
-    seed: int = 0
+    duration_s: Annotated[float, Bounds(0.0, MAX_DURATION_S, low_open=True)] = 10.0
+    seed: Seed = 0
     rates: Rates = field(default_factory=Rates)
     command: tuple[CommandSegment, ...] = ()
-    command_ramp_s: float = 0.5
+    command_ramp_s: NonNegative = 0.5
     world: World = field(default_factory=World)
     pushes: tuple[Push, ...] = ()
     leash: Leash | None = None
@@ -240,6 +273,13 @@ class Scenario:
     def __post_init__(self) -> None:
         if not self.duration_s > 0:
             raise ScenarioError("", "duration_s", f"expected > 0, got {self.duration_s}")
+        if self.duration_s * self.rates.control_hz < 1:
+            raise ScenarioError(
+                "",
+                "duration_s",
+                f"{self.duration_s!r} s is shorter than one control tick "
+                f"({1 / self.rates.control_hz:g} s at rates.control_hz = {self.rates.control_hz:g})",
+            )
         times = [c.t_s for c in self.command]
         if times != sorted(times):
             raise ScenarioError("", "command", "segments must be in time order (t_s increasing)")
@@ -293,8 +333,8 @@ def list_scenarios() -> list[tuple[str, str]]:
             if f.stem in seen:
                 continue
             try:
-                data = tomllib.loads(f.read_text())
-            except (tomllib.TOMLDecodeError, OSError):
+                data = read_toml(f)
+            except ScenarioError:
                 continue
             if "suite" in data:
                 continue
@@ -306,7 +346,7 @@ def parse_value(text: str) -> Any:
     """A ``--set`` value as TOML (``5``, ``0.3``, ``true``, ``[1, 2]``), else a plain string."""
     try:
         return tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
+    except (tomllib.TOMLDecodeError, RecursionError):
         return text
 
 
@@ -334,16 +374,13 @@ def load_scenario(
     """
     path = find_scenario(name_or_file)
     file = str(path)
-    try:
-        text = path.read_text()
-        data = tomllib.loads(text)
-    except OSError as err:
-        raise ScenarioError(file, "", f"cannot read: {err}") from err
-    except tomllib.TOMLDecodeError as err:
-        raise ScenarioError(file, "", f"TOML syntax error: {err}") from err
+    text = read_config_text(path, "scenario file")
+    data = parse_toml(text, file)
     if "suite" in data:
         raise ScenarioError(file, "suite", "this is a suite file; run it with `fistool report`")
     data.setdefault("name", path.stem)
+    # Which keys came from the command line, so that their errors blame `--set`, not the file.
+    given: list[tuple[str, str]] = []
     for item in sets:
         key, eq, value = item.partition("=")
         if not eq or not key.strip():
@@ -351,9 +388,11 @@ def load_scenario(
         key = key.strip()
         if key == "duration":  # the issue's spelling, kept as an alias
             key = "duration_s"
-        set_dotted(data, key, parse_value(value.strip()))
+        set_dotted(data, key, parse_value(value.strip()), f"--set {item}")
+        given.append((key, f"--set {item}"))
     if robot is not None:
         data["robot"] = robot
+        given.append(("robot", f"--robot {robot}"))
     if controller is not None:
         if controller not in CONTROLLERS:
             raise ScenarioError(
@@ -365,16 +404,23 @@ def load_scenario(
         data["controller"]["kind"] = controller
     if seed is not None:
         data["seed"] = seed
+        given.append(("seed", f"--seed {seed}"))
     try:
         sc = from_dict(Scenario, data, file)
     except ScenarioError as err:
-        if err.file:
-            raise
-        raise ScenarioError(file, err.key, err.expected) from err
+        raise ScenarioError(_blame(err, file, given), err.key, err.expected) from err
     robot_ref = Path(sc.robot)
     if robot_ref.suffix.lower() in (".urdf", ".xml") and not robot_ref.is_absolute():
         sc = replace(sc, robot=str((path.parent / robot_ref).resolve()))
     return sc, text, data
+
+
+def _blame(err: ScenarioError, file: str, given: list[tuple[str, str]]) -> str:
+    """The input to name for ``err``: the command-line option that set its key, else the file."""
+    for key, source in reversed(given):  # the last --set of a key is the one that holds
+        if err.key == key or err.key.startswith((f"{key}.", f"{key}[")):
+            return source
+    return err.file if err.file and not err.file.startswith("--") else file
 
 
 def _check_range(key: str, r: tuple[float, float]) -> None:

@@ -155,10 +155,15 @@ def test_unknown_robot_and_unreachable_height(quad_urdf) -> None:  # type: ignor
 def test_bad_override_files(tmp_path) -> None:  # type: ignore[no-untyped-def]
     p = tmp_path / "o.toml"
     for text, match in (
-        ("mu = -1", "positive number"),
+        ("mu = -1", "positive finite number"),
+        ("mu = nan", "positive finite number"),
+        ("hip_height_m = inf", "positive finite number"),
         ("speed = 3", "unknown key"),
         ("[torque_limits_Nm]\nj = [3, 1]", "lo < hi"),
-        ("mu = ", "not valid TOML"),
+        ("[torque_limits_Nm]\nj = nan", "a positive number or"),
+        ("[torque_limits_Nm]\nj = -5", "a positive number or"),
+        ("[joint_limits_rad]\nj = [nan, 1]", "lower < upper"),
+        ("mu = ", "TOML syntax error"),
     ):
         p.write_text(text)
         with pytest.raises(RobotModelError, match=match):
