@@ -69,3 +69,7 @@ class LogFormatError(FistoolError):
 
 class UnfinishedLogWarning(UserWarning):
     """A log ends without MCAP's footer (a killed run): everything up to its last flush is read."""
+
+
+class DamagedLogWarning(UserWarning):
+    """Part of a log failed its CRC or framing checks: that part is skipped, the rest is read."""

@@ -5,6 +5,28 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, settings
+
+# Property-based tests (marked ``fuzz``): a short, derandomised run in every pytest call (CI
+# stays deterministic), a long random one on demand with ``pytest -m fuzz``.
+settings.register_profile(
+    "ci",
+    max_examples=25,
+    deadline=None,
+    derandomize=True,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
+settings.register_profile(
+    "fuzz",
+    max_examples=1000,
+    deadline=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    marks = config.getoption("markexpr", "") or ""
+    settings.load_profile("fuzz" if "fuzz" in marks and "not fuzz" not in marks else "ci")
 
 
 def _inertial(mass: float) -> str:

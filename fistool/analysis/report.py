@@ -32,7 +32,7 @@ from fistool.analysis.cot import cost_of_transport
 from fistool.analysis.gait import GaitParams, segment_gait, strides
 from fistool.analysis.recovery import RecoveryParams, disturbances, recovery_metrics
 from fistool.analysis.segments import command_segments
-from fistool.errors import LogFormatError, UnfinishedLogWarning
+from fistool.errors import DamagedLogWarning, LogFormatError, UnfinishedLogWarning
 from fistool.log.frames import LogFrames, load_frames
 
 SCHEMA = "fistool.summary/1"
@@ -74,6 +74,7 @@ def analyze(
     caught: list[str] = []
     with warnings.catch_warnings(record=True) as w:
         warnings.simplefilter("always", UnfinishedLogWarning)
+        warnings.simplefilter("always", DamagedLogWarning)
         frames = load_frames(path, start_s, end_s, topics=("/state",))
     caught += [str(x.message) for x in w]
     state = frames.state
@@ -136,6 +137,7 @@ def analyze(
         "controller": params.get("controller", {}).get("kind"),
         "seed": meta.get("seed"),
         "unfinished": frames.unfinished,
+        "damaged": [span.as_dict() for span in frames.damaged],
         "span_s": [t0, t1],
         "duration_s": summ.get("duration_s", t1),
         "fell": fell,
@@ -316,7 +318,9 @@ def _fmt(v: Any, nd: int = 3) -> str:
 def text_summary(s: dict[str, Any]) -> str:
     """The short summary printed by ``fistool analyze log``."""
     lines = [
-        f"log        {s['log']}" + ("  [unfinished]" if s["unfinished"] else ""),
+        f"log        {s['log']}"
+        + ("  [unfinished]" if s["unfinished"] else "")
+        + (f"  [damaged: {len(s['damaged'])} span(s) lost]" if s.get("damaged") else ""),
         f"run        {s['scenario']} (robot {s['robot']}, controller {s['controller']}, seed {s['seed']})",
         "fell       "
         + (f"yes, at {s['fall_time_s']:.2f} s ({s['fall_reason']})" if s["fell"] else "no"),

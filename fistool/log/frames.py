@@ -8,7 +8,9 @@ a 60 s, 500 Hz log reads in about a second.
 
 from __future__ import annotations
 
+import operator
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -16,8 +18,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from fistool.errors import UnfinishedLogWarning
-from fistool.log.reader import LogData, no_gc, read_log
+from fistool.errors import DamagedLogWarning, UnfinishedLogWarning
+from fistool.log.reader import DamagedSpan, LogData, no_gc, read_log
 
 
 @dataclass
@@ -26,7 +28,7 @@ class LogFrames:
 
     Attributes:
         frames: per topic, a DataFrame indexed by time (s), columns by field path.
-        meta, summary, mjcf, unfinished: as in :class:`fistool.log.reader.LogData`.
+        meta, summary, mjcf, unfinished, damaged: as in :class:`fistool.log.reader.LogData`.
     """
 
     path: str
@@ -35,6 +37,7 @@ class LogFrames:
     summary: dict[str, Any] | None = None
     mjcf: str | None = None
     unfinished: bool = False
+    damaged: list[DamagedSpan] = field(default_factory=list)
 
     @property
     def state(self) -> pd.DataFrame:
@@ -42,38 +45,65 @@ class LogFrames:
         return self.frames.get("/state", pd.DataFrame())
 
 
-def field_paths(msg: Any, prefix: str = "") -> list[tuple[str, str]]:
-    """``(column name, Python accessor)`` for every leaf of a message."""
-    out: list[tuple[str, str]] = []
+def field_paths(msg: Any, prefix: str = "") -> list[tuple[str, tuple[Any, ...]]]:
+    """``(column name, key path)`` for every leaf of a message (dict keys, list indices)."""
+    out: list[tuple[str, tuple[Any, ...]]] = []
     if isinstance(msg, dict):
         for k, v in msg.items():
             name = f"{prefix}.{k}" if prefix else str(k)
-            out += [(n, f"[{k!r}]{a}") for n, a in field_paths(v, name)]
+            out += [(n, (k, *a)) for n, a in field_paths(v, name)]
     elif isinstance(msg, list):
         for i, v in enumerate(msg):
             name = f"{prefix}.{i}" if prefix else str(i)
-            out += [(n, f"[{i}]{a}") for n, a in field_paths(v, name)]
+            out += [(n, (i, *a)) for n, a in field_paths(v, name)]
     else:
-        out.append((prefix, ""))
+        out.append((prefix, ()))
     return out
 
 
+def _leaf(msg: Any, keys: tuple[Any, ...]) -> Any:
+    for k in keys:
+        msg = msg[k]
+    return msg
+
+
+def _getter(paths: list[tuple[Any, ...]]) -> Callable[[Any], tuple[Any, ...]]:
+    """One function giving the leaves at ``paths`` of a message, as a tuple in that order.
+
+    Built from :func:`operator.itemgetter` over the message's key tree (no code is generated
+    from the log's keys): a node's leaf children come from one C-level ``itemgetter`` call.
+    """
+    if paths == [()]:
+        return lambda m: (m,)
+    tree: dict[Any, list[tuple[Any, ...]]] = {}
+    for p in paths:
+        tree.setdefault(p[0], []).append(p[1:])
+    # Paths come from a depth-first walk, so those sharing a first key are contiguous and
+    # grouping by it keeps their order.
+    leaves = [k for k, rest in tree.items() if rest == [()]]
+    if len(leaves) == len(tree):
+        g = operator.itemgetter(*leaves)
+        return (lambda m: (g(m),)) if len(leaves) == 1 else g
+    parts = [(k, None if rest == [()] else _getter(rest)) for k, rest in tree.items()]
+
+    def get(m: Any) -> tuple[Any, ...]:
+        out: tuple[Any, ...] = ()
+        for k, f in parts:
+            out += (m[k],) if f is None else f(m[k])
+        return out
+
+    return get
+
+
 def _flattener(first: Any) -> tuple[list[str], Any, list[str], Any]:
-    """Generated accessors for the numeric leaves and for the others (strings)."""
+    """Accessors for the numeric leaves and for the others (strings)."""
     paths = field_paths(first)
     numeric = (int, float, bool, type(None))  # null is a NaN number (orjson writes NaN as null)
     num = [(n, a) for n, a in paths if _leaf(first, a).__class__ in numeric]
     other = [(n, a) for n, a in paths if _leaf(first, a).__class__ not in numeric]
-
-    def make(ps: list[tuple[str, str]]) -> Any:
-        body = ", ".join(f"m{a}" for _, a in ps)
-        return eval(f"lambda m: ({body},)")  # noqa: S307 - accessors built from our own keys
-
-    return [n for n, _ in num], make(num), [n for n, _ in other], make(other)
-
-
-def _leaf(msg: Any, accessor: str) -> Any:
-    return eval(f"m{accessor}", {"m": msg})  # noqa: S307
+    num_fn = _getter([a for _, a in num]) if num else (lambda m: ())
+    other_fn = _getter([a for _, a in other]) if other else (lambda m: ())
+    return [n for n, _ in num], num_fn, [n for n, _ in other], other_fn
 
 
 def to_frame(messages: list[tuple[int, Any]]) -> pd.DataFrame:
@@ -112,6 +142,8 @@ def load_frames(
         LogFormatError: not a file, not MCAP, not a fistool log.
     """
     data: LogData = read_log(path, topics)
+    for span in data.damaged:
+        warnings.warn(f"{path}: damaged log: {span.describe()}", DamagedLogWarning, stacklevel=2)
     if data.unfinished:
         warnings.warn(
             f"{path}: the log is unfinished (the run was killed or is still going); "
@@ -127,4 +159,6 @@ def load_frames(
             msgs = [(t, m) for t, m in msgs if lo <= t <= hi]
         with no_gc():
             frames[topic] = to_frame(msgs)
-    return LogFrames(str(path), frames, data.meta, data.summary, data.mjcf, data.unfinished)
+    return LogFrames(
+        str(path), frames, data.meta, data.summary, data.mjcf, data.unfinished, data.damaged
+    )

@@ -71,7 +71,10 @@ class McapSink:
             "lz4": CompressionType.LZ4,
             "none": CompressionType.NONE,
         }[compression]
-        self._w = Writer(self._f, compression=comp, chunk_size=4 * 1024 * 1024)
+        # Data-section CRC too: it covers the metadata, which have no CRC of their own.
+        self._w = Writer(
+            self._f, compression=comp, chunk_size=4 * 1024 * 1024, enable_data_crcs=True
+        )
         self._state_ch: int | None = None
         self._tf_ch: int | None = None
         self._finished = False
