@@ -10,6 +10,7 @@ import pandas as pd
 from fistool.analysis import figures as fig
 from fistool.analysis.report import CSS, _fmt, _html_table, _md_table, analyze
 from fistool.errors import LogFormatError
+from fistool.files import atomic_path, write_text
 
 
 def compare_rows(summaries: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -50,7 +51,8 @@ def compare_logs(paths: list[str | Path], out_dir: str | Path) -> tuple[pd.DataF
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     files = [out / "comparison.csv"]
-    df.to_csv(files[0], index=False)
+    with atomic_path(files[0]) as tmp:
+        df.to_csv(tmp, index=False)
     import matplotlib.pyplot as plt
 
     f, ax = plt.subplots(figsize=(7, 4))
@@ -73,13 +75,14 @@ def compare_logs(paths: list[str | Path], out_dir: str | Path) -> tuple[pd.DataF
         [_fmt(v, 2) if isinstance(v, float) else str(v) for v in r]
         for r in df.itertuples(index=False)
     ]
-    (out / "report.md").write_text("# Comparison\n\n" + _md_table(table) + "\n\n![cot](cot.png)\n")
+    write_text(out / "report.md", "# Comparison\n\n" + _md_table(table) + "\n\n![cot](cot.png)\n")
     import base64
 
     img = base64.b64encode((out / "cot.png").read_bytes()).decode()
-    (out / "index.html").write_text(
+    write_text(
+        out / "index.html",
         f"<!doctype html><html><head><meta charset='utf-8'><title>Comparison</title><style>{CSS}</style></head><body><h1>Comparison</h1>"
-        f"{_html_table(table)}<img src='data:image/png;base64,{img}'/></body></html>"
+        f"{_html_table(table)}<img src='data:image/png;base64,{img}'/></body></html>",
     )
     files += [out / "report.md", out / "index.html"]
     return df, files

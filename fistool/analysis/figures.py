@@ -18,6 +18,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from fistool.analysis.segments import Segment  # noqa: E402
+from fistool.files import atomic_path  # noqa: E402
 
 LEG_COLORS = {"LF": "#1f77b4", "RF": "#d62728", "LH": "#2ca02c", "RH": "#9467bd"}
 
@@ -26,8 +27,9 @@ def save(fig: Any, out_dir: Path, name: str) -> list[Path]:
     """Write ``name.png`` and ``name.svg``; close the figure."""
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = [out_dir / f"{name}.png", out_dir / f"{name}.svg"]
-    fig.savefig(paths[0], dpi=110)
-    fig.savefig(paths[1])
+    with atomic_path(paths[0]) as png, atomic_path(paths[1]) as svg:
+        fig.savefig(png, dpi=110)
+        fig.savefig(svg)
     plt.close(fig)
     return paths
 

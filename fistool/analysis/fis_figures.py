@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fistool.files import atomic_path
 from fistool.fis import (
     FORWARD,
     FISTables,
@@ -69,7 +70,8 @@ def plot_tables(tables: FISTables, out_dir: str | Path, leg: str | None = None) 
         fig.tight_layout()
         for ext in ("png", "svg"):
             p = out / f"ffs_fis_{leg}.{ext}"
-            fig.savefig(p, dpi=120)
+            with atomic_path(p) as tmp:
+                fig.savefig(tmp, dpi=120)
             written.append(p)
         plt.close(fig)
 
@@ -107,7 +109,8 @@ def plot_tables(tables: FISTables, out_dir: str | Path, leg: str | None = None) 
     fig.tight_layout()
     for ext in ("png", "svg"):
         p = out / f"utility_ratios.{ext}"
-        fig.savefig(p, dpi=120)
+        with atomic_path(p) as tmp:
+            fig.savefig(tmp, dpi=120)
         written.append(p)
     plt.close(fig)
     return written

@@ -33,6 +33,7 @@ from fistool.analysis.gait import GaitParams, segment_gait, strides
 from fistool.analysis.recovery import RecoveryParams, disturbances, recovery_metrics
 from fistool.analysis.segments import command_segments
 from fistool.errors import DamagedLogWarning, LogFormatError, UnfinishedLogWarning
+from fistool.files import atomic_path, write_text
 from fistool.log.frames import LogFrames, load_frames
 
 SCHEMA = "fistool.summary/1"
@@ -286,22 +287,24 @@ def write_report(an: Analysis, out_dir: str | Path, figures: bool = True) -> lis
                 files += figs[name]
     for name, df in (("contacts", an.events), ("strides", an.strides), ("segments", an.segments)):
         csv = out / f"{name}.csv"
-        df.to_csv(csv, index=False)
+        with atomic_path(csv) as tmp:
+            df.to_csv(tmp, index=False)
         files.append(csv)
         try:
             pq = out / f"{name}.parquet"
-            df.to_parquet(pq, index=False)
+            with atomic_path(pq) as tmp:
+                df.to_parquet(tmp, index=False)
             files.append(pq)
         except ImportError:  # pyarrow absent: CSV only
             pass
     layout = out / "foxglove_layout.json"
-    layout.write_text(json.dumps(foxglove_layout(legs), indent=2))
+    write_text(layout, json.dumps(foxglove_layout(legs), indent=2))
     summary = out / "summary.json"
-    summary.write_text(json.dumps(s, indent=2))
+    write_text(summary, json.dumps(s, indent=2))
     md = out / "report.md"
-    md.write_text(markdown(s, figs))
+    write_text(md, markdown(s, figs))
     index = out / "index.html"
-    index.write_text(html_page(s, figs))
+    write_text(index, html_page(s, figs))
     files += [layout, summary, md, index]
     an.files = files
     return files

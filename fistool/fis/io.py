@@ -16,13 +16,13 @@ import datetime
 import importlib.metadata
 import json
 import os
-import zipfile
 from dataclasses import asdict, fields
 from pathlib import Path
 
 import numpy as np
 
 from fistool.errors import TableFileError
+from fistool.files import atomic_path
 from fistool.fis.tables import FISParams, FISTables
 
 FORMAT, VERSION = "fistool-fis-tables", 1
@@ -31,6 +31,27 @@ _ARRAYS = [
     for f in fields(FISTables)
     if f.name not in ("robot", "fingerprint", "params", "legs", "meta")
 ]
+
+
+# The provenance fields and their JSON types (``legs`` a list of names, ``packages`` names to
+# versions); ``params`` is checked by FISParams itself.
+_META_TYPES: dict[str, type] = {
+    "robot": str,
+    "fingerprint": str,
+    "params": dict,
+    "legs": list,
+    "packages": dict,
+    "created": str,
+}
+
+
+def _items(value: object, key: str) -> list[object]:
+    """The values that must be strings: leg names, package versions (params are checked apart)."""
+    if key == "params":
+        return []
+    if isinstance(value, dict):
+        return list(value.values())
+    return list(value) if isinstance(value, list) else []
 
 
 def _versions() -> dict[str, str]:
@@ -56,7 +77,12 @@ def check_writable(path: str | Path) -> Path:
         p.parent.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise TableFileError(str(p), f"cannot write: {err.strerror}; choose another --out") from err
-    if p.is_dir() or not os.access(p if p.exists() else p.parent, os.W_OK):
+    for q in {Path(path), p}:  # `--out /dev/full` must not become /dev/full.npz
+        if q.exists() and not q.is_file():
+            raise TableFileError(
+                str(q), "not a regular file (a folder, device or pipe); choose another --out"
+            )
+    if not os.access(p if p.exists() else p.parent, os.W_OK):
         raise TableFileError(str(p), "cannot write there; choose another --out")
     return p
 
@@ -76,13 +102,14 @@ def save_tables(tables: FISTables, path: str | Path) -> Path:
         "seconds": tables.meta.get("seconds"),
     }
     try:
-        p.parent.mkdir(parents=True, exist_ok=True)
-        with open(p, "wb") as fh:
+        with atomic_path(check_writable(p)) as tmp, open(tmp, "wb") as fh:
             np.savez_compressed(
                 fh, meta=np.array(json.dumps(meta)), **{k: getattr(tables, k) for k in _ARRAYS}
             )
     except OSError as err:
-        raise TableFileError(str(p), f"cannot write: {err.strerror}; choose another --out") from err
+        raise TableFileError(
+            str(p), f"cannot write: {err.strerror}; nothing was written, choose another --out"
+        ) from err
     return p
 
 
@@ -105,27 +132,28 @@ def load_tables(
     """
     p = Path(path)
     fix = "recompute it with `fistool precompute`"
+    if p.exists() and not p.is_file():
+        raise TableFileError(str(p), "not a regular file (a folder, device or pipe); give an .npz")
     try:
         with np.load(p, allow_pickle=False) as z:
             meta = json.loads(str(z["meta"]))
             arrays = {k: np.array(z[k]) for k in _ARRAYS}
     except FileNotFoundError as err:
         raise TableFileError(str(p), f"no such file; {fix}") from err
-    except (
-        zipfile.BadZipFile,
-        ValueError,
-        KeyError,
-        OSError,
-        EOFError,
-        json.JSONDecodeError,
-    ) as err:
+    except Exception as err:  # noqa: BLE001 - whatever a damaged zip, npy header or deflate raises
         raise TableFileError(
             str(p), f"corrupted or not a fistool table file ({err}); {fix}"
         ) from err
     if not isinstance(meta, dict) or meta.get("format") != FORMAT:
         raise TableFileError(str(p), f"not a fistool table file; {fix}")
     if meta.get("version") != VERSION:
-        raise TableFileError(str(p), f"table format version {meta.get('version')}; {fix}")
+        raise TableFileError(str(p), f"table format version {meta.get('version')!r}; {fix}")
+    for key, kind in _META_TYPES.items():
+        value = meta.get(key)
+        if not isinstance(value, kind) or not all(isinstance(v, str) for v in _items(value, key)):
+            raise TableFileError(
+                str(p), f"inconsistent table file (meta.{key} = {value!r:.60}); {fix}"
+            )
     try:
         file_params = FISParams(**meta["params"])
         tables = FISTables(

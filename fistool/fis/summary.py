@@ -65,6 +65,7 @@ def format_summary(tables: FISTables, speed_mps: float = REFERENCE_SPEED_MPS) ->
 def format_provenance(tables: FISTables) -> str:
     """When and with which package versions a loaded table file was made."""
     packages = tables.meta.get("packages", {})
-    assert isinstance(packages, dict)
+    if not isinstance(packages, dict):  # load_tables checks files; tables made in memory have none
+        packages = {}
     made = ", ".join(f"{k} {v}" for k, v in packages.items())
     return f"made {tables.meta.get('created')} with {made}"
