@@ -210,6 +210,59 @@ def _order(names: list[str]) -> list[int]:
     return sorted(range(len(names)), key=lambda i: (rank.get(names[i], 10), names[i]))
 
 
+MAX_EFFORT_NM = 1e6  # N m (or N): beyond any actuator; larger values are placeholders that
+# overflow the force sets (1e308 gave a leg with a zero FIS)
+
+
+def check_model_physics(model: pin.Model, src: str) -> None:
+    """Refuse what no physical robot has, naming the link or joint: non-finite or negative
+    masses and inertias, non-finite placements, inverted or non-finite limits, huge efforts.
+
+    Raises:
+        RobotModelError: the first such value, with the fix.
+    """
+    for j in range(1, model.njoints):
+        name = model.names[j]
+        Y = model.inertias[j]
+        if not np.isfinite(Y.mass) or Y.mass < 0:
+            raise RobotModelError(
+                src,
+                f"the links moved by joint {name!r} have mass {float(Y.mass)!r} kg; "
+                "give each <mass> a value >= 0",
+            )
+        if not (np.isfinite(Y.lever).all() and np.isfinite(Y.inertia).all()):
+            raise RobotModelError(
+                src,
+                f"the links moved by joint {name!r} have a non-finite inertia or centre of mass",
+            )
+        if not np.isfinite(model.jointPlacements[j].homogeneous).all():
+            raise RobotModelError(src, f"joint {name!r} has a non-finite <origin>")
+    total = float(pin.computeTotalMass(model))
+    if not 0 < total < 1e5:
+        raise RobotModelError(
+            src, f"total mass {total:g} kg is not a robot's; check the links' <mass> values"
+        )
+    lo, hi = np.asarray(model.lowerPositionLimit), np.asarray(model.upperPositionLimit)
+    eff = np.asarray(model.effortLimit)
+    for j in range(2, model.njoints):  # 1 is the free-flyer base
+        jm = model.joints[j]
+        name = model.names[j]
+        for k in range(jm.idx_q, jm.idx_q + jm.nq):
+            if np.isnan(lo[k]) or np.isnan(hi[k]) or lo[k] > hi[k]:
+                raise RobotModelError(
+                    src,
+                    f"joint {name!r}: lower limit {float(lo[k])!r} > upper limit {float(hi[k])!r}; swap them in "
+                    "the URDF or give [joint_limits_rad] in an override",
+                )
+        for k in range(jm.idx_v, jm.idx_v + jm.nv):
+            if not np.isfinite(eff[k]) or eff[k] > MAX_EFFORT_NM:
+                raise RobotModelError(
+                    src,
+                    f"joint {name!r}: effort limit {float(eff[k]):g} is not a real torque limit; give the "
+                    f"actuator's (override: [torque_limits_Nm] {name} = 20.0)",
+                )
+
+
 def load_robot(
     name_or_path: str | Path,
     *,
@@ -244,6 +297,7 @@ def load_robot(
     except (ValueError, RuntimeError) as err:
         raise RobotModelError(src, f"Pinocchio cannot build a model from it: {err}") from err
 
+    check_model_physics(model, src)
     feet_list = list(feet or ov.feet or []) or _srdf_feet(srdf, model) or _leaf_feet(model)
     if not feet_list:
         raise RobotModelError(

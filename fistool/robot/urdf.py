@@ -6,6 +6,7 @@ exception, so the checks that a user can fix are made here, with names.
 
 from __future__ import annotations
 
+import math
 import os
 import xml.etree.ElementTree as ET
 from collections.abc import Iterator
@@ -15,6 +16,7 @@ from pathlib import Path
 from fistool.errors import RobotModelError
 
 ACTUATED = {"revolute", "continuous", "prismatic"}
+MAX_URDF_BYTES = 64 << 20  # the largest vendor URDFs are a few MB (meshes live in other files)
 
 
 def read_urdf(path: Path) -> str:
@@ -23,10 +25,29 @@ def read_urdf(path: Path) -> str:
         raise RobotModelError(str(path), "no such file; give a bundled robot name or a URDF path")
     if path.is_dir():
         raise RobotModelError(str(path), "is a folder; give the .urdf file inside it")
+    if not path.is_file():
+        raise RobotModelError(str(path), "is not a regular file (a device or a pipe); give a URDF")
     try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as err:
-        raise RobotModelError(str(path), f"cannot read as text: {err}") from err
+        size = path.stat().st_size
+        if size > MAX_URDF_BYTES:
+            raise RobotModelError(
+                str(path), f"{size} bytes: too large for a URDF (at most {MAX_URDF_BYTES})"
+            )
+        raw = path.read_bytes()
+    except OSError as err:
+        raise RobotModelError(str(path), f"cannot read: {err.strerror or err}") from err
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as err:
+        raise RobotModelError(
+            str(path), f"not UTF-8 text (bad byte at offset {err.start}); save it as UTF-8"
+        ) from err
+    if "<!ENTITY" in text:
+        # URDF parsers (urdfdom) do not expand entities, and an entity "bomb" would make a
+        # small file expand to gigabytes here: refuse DTD entities outright.
+        raise RobotModelError(
+            str(path), "declares XML entities (<!ENTITY>), which URDF does not support; expand them"
+        )
     try:
         root = ET.fromstring(text)
     except ET.ParseError as err:
@@ -37,7 +58,56 @@ def read_urdf(path: Path) -> str:
         raise RobotModelError(str(path), 'the <robot> element has no name; add name="..."')
     if root.find("link") is None:
         raise RobotModelError(str(path), "the URDF has no <link>")
+    check_numbers(text, str(path))
     return text
+
+
+# Numeric attributes a URDF parser would silently drop or misread when they are not numbers
+# (urdfdom logs "mass [nan] is not a float" and leaves the link massless): (element path,
+# attribute, count, lowest value allowed).
+_NUMBERS: tuple[tuple[str, str, int, float | None], ...] = (
+    ("inertial/mass", "value", 1, 0.0),
+    *((("inertial/inertia", a, 1, None)) for a in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")),
+    ("inertial/origin", "xyz", 3, None),
+    ("inertial/origin", "rpy", 3, None),
+    ("collision/origin", "xyz", 3, None),
+    ("collision/origin", "rpy", 3, None),
+    ("collision/geometry/box", "size", 3, 0.0),
+    ("collision/geometry/sphere", "radius", 1, 0.0),
+    ("collision/geometry/cylinder", "radius", 1, 0.0),
+    ("collision/geometry/cylinder", "length", 1, 0.0),
+)
+_JOINT_NUMBERS: tuple[tuple[str, str, int, float | None], ...] = (
+    ("origin", "xyz", 3, None),
+    ("origin", "rpy", 3, None),
+    ("axis", "xyz", 3, None),
+    ("limit", "lower", 1, None),
+    ("limit", "upper", 1, None),
+    ("limit", "effort", 1, 0.0),
+    ("limit", "velocity", 1, 0.0),
+)
+
+
+def check_numbers(text: str, src: str) -> None:
+    """Every numeric attribute Pinocchio reads is a finite number in range, named when not."""
+    root = ET.fromstring(text)
+    for kind, table in (("link", _NUMBERS), ("joint", _JOINT_NUMBERS)):
+        for el in root.iter(kind):
+            for path, attr, count, low in table:
+                for sub in el.findall(path):
+                    raw = sub.get(attr)
+                    if raw is None:
+                        continue
+                    where = f'{kind} {el.get("name", "?")!r}: <{path.split("/")[-1]} {attr}="{raw[:40]}">'
+                    try:
+                        vals = [float(v) for v in raw.split()]
+                    except ValueError:
+                        vals = []
+                    if len(vals) != count or not all(math.isfinite(v) for v in vals):
+                        n = "a finite number" if count == 1 else f"{count} finite numbers"
+                        raise RobotModelError(src, f"{where}: expected {n}")
+                    if low is not None and min(vals) < low:
+                        raise RobotModelError(src, f"{where}: expected values >= {low:g}")
 
 
 def joints_without_effort(text: str) -> list[str]:
