@@ -5,6 +5,7 @@ from __future__ import annotations
 import errno
 import sys
 from pathlib import Path
+from typing import Any
 
 import click
 
@@ -13,8 +14,31 @@ from fistool.errors import FistoolError
 _DISK_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES}
 
 
+# Paths are checked by the library, which names the file and the fix in one line; click's own
+# checks (readable=True by default) would answer an unreadable --out with a usage box.
+PATH = click.Path(readable=False)
+
+
 class _Group(click.Group):
-    """Turns every :class:`FistoolError` into one line on stderr and exit code 2."""
+    """Turns every :class:`FistoolError` and file-system error into one line on stderr and exit
+    code 2, and Ctrl-C outside a run's own handling into one line and exit code 130."""
+
+    def main(self, *args: Any, **kwargs: Any) -> Any:
+        """Click's own errors (a missing argument, an unknown option) as one line too."""
+        kwargs["standalone_mode"] = False
+        try:
+            rv = super().main(*args, **kwargs)
+        except click.exceptions.Abort:
+            click.echo("error: interrupted", err=True)
+            sys.exit(130)
+        except click.ClickException as err:
+            ctx = getattr(err, "ctx", None)
+            hint = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
+            click.echo(f"error: {err.format_message()}{hint}", err=True)
+            sys.exit(err.exit_code)
+        if isinstance(rv, int) and rv:
+            sys.exit(rv)
+        return rv
 
     def invoke(self, ctx: click.Context) -> object:
         try:
@@ -22,15 +46,22 @@ class _Group(click.Group):
         except FistoolError as err:
             click.echo(f"error: {err}", err=True)
             sys.exit(2)
-        except OSError as err:
-            # The machine, not the input: a full, read-only or forbidden disk while writing
-            # reports or logs (from a suite's worker it arrives without the path).
-            if err.errno not in _DISK_ERRNOS:
-                raise
-            where = f"{err.filename}: " if err.filename else ""
+        except KeyboardInterrupt:
+            # Output files are written whole or not at all (fistool.files), runs finish their log.
             click.echo(
-                f"error: {where}{err.strerror}: free space or write elsewhere (--out)", err=True
+                "error: interrupted; files being written were not left half-written", err=True
             )
+            sys.exit(130)
+        except OSError as err:
+            # The machine or a path: a full, read-only or forbidden disk, a path through a file
+            # (from a suite's worker it may arrive without the path).
+            where = f"{err.filename}: " if err.filename else ""
+            fix = (
+                "free space or write elsewhere (--out)"
+                if err.errno in _DISK_ERRNOS
+                else "check the path (--out)"
+            )
+            click.echo(f"error: {where}{err.strerror or err}: {fix}", err=True)
             sys.exit(2)
 
 
@@ -63,8 +94,8 @@ def robots() -> None:
     help="Cap the sweep at |x| <= FRAC x hip height (default: full reach).",
 )
 @click.option("--feet", default=None, help="Foot frame names, comma separated.")
-@click.option("--override", "override_path", type=click.Path(), default=None, help="Robot TOML.")
-@click.option("--out", type=click.Path(), default=None, help="Table file [reports/ROBOT/fis.npz].")
+@click.option("--override", "override_path", type=PATH, default=None, help="Robot TOML.")
+@click.option("--out", type=PATH, default=None, help="Table file [reports/ROBOT/fis.npz].")
 @click.option("--plot", is_flag=True, help="Draw Fig. 2-style figures next to the table file.")
 def precompute(
     robot: str,
@@ -107,7 +138,7 @@ def precompute(
 
 
 @main.command()
-@click.argument("tables_file", type=click.Path())
+@click.argument("tables_file", type=PATH)
 @click.option("--plot", is_flag=True, help="Draw the figures next to the table file.")
 def inspect(tables_file: str, plot: bool) -> None:
     """Print the summary of a table file written by `fistool precompute` (no recomputation)."""
@@ -141,9 +172,9 @@ def run() -> None:
 )
 @click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help="Override a key (dotted).")
 @click.option("--seed", type=int, default=None, help="Seed (sensor noise).")
-@click.option("--out", type=click.Path(), default=None, help="Log file [logs/NAME-...mcap].")
+@click.option("--out", type=PATH, default=None, help="Log file [logs/NAME-...mcap].")
 @click.option("--viewer", is_flag=True, help="Watch in MuJoCo's viewer (needs a display).")
-@click.option("--video", type=click.Path(), default=None, help="Render an animated GIF.")
+@click.option("--video", type=PATH, default=None, help="Render an animated GIF.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def run_scenario_cmd(
     name_or_file: str | None,
@@ -219,8 +250,8 @@ def _warn_unfinished(warnings_list: list[str]) -> None:
 
 
 @analyze.command("log")
-@click.argument("log", type=click.Path())
-@click.option("--out", type=click.Path(), default=None, help="Report folder [reports/LOG_STEM].")
+@click.argument("log", type=PATH)
+@click.option("--out", type=PATH, default=None, help="Report folder [reports/LOG_STEM].")
 @click.option("--start", type=float, default=None, help="Analyse from this simulated time [s].")
 @click.option("--end", type=float, default=None, help="Analyse up to this simulated time [s].")
 @click.option("--no-figures", is_flag=True, help="Tables and summary.json only.")
@@ -237,8 +268,8 @@ def analyze_log_cmd(
 
 
 @analyze.command("logs")
-@click.argument("logs", nargs=-1, required=True, type=click.Path())
-@click.option("--out", type=click.Path(), default="reports/comparison", show_default=True)
+@click.argument("logs", nargs=-1, required=True, type=PATH)
+@click.option("--out", type=PATH, default="reports/comparison", show_default=True)
 def analyze_logs_cmd(logs: tuple[str, ...], out: str) -> None:
     """Compare several LOGS side by side (utility vs baseline, thresholds, ...)."""
     from fistool.analysis.compare import compare_logs
@@ -250,7 +281,7 @@ def analyze_logs_cmd(logs: tuple[str, ...], out: str) -> None:
 
 @main.command()
 @click.argument("suite")
-@click.option("--out", type=click.Path(), default=None, help="Report folder [reports/SUITE].")
+@click.option("--out", type=PATH, default=None, help="Report folder [reports/SUITE].")
 @click.option("--jobs", type=int, default=None, help="Parallel runs [number of cores].")
 def report(suite: str, out: str | None, jobs: int | None) -> None:
     """Run SUITE (a suite name or TOML file), analyse every run, check its expectations.
@@ -264,6 +295,8 @@ def report(suite: str, out: str | None, jobs: int | None) -> None:
 
     res = run_suite(suite, out, jobs, progress)
     click.echo(format_suite(res))
+    if res.interrupted:
+        sys.exit(130)
     if not res.passed:
         sys.exit(1)
 

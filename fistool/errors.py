@@ -73,3 +73,12 @@ class UnfinishedLogWarning(UserWarning):
 
 class DamagedLogWarning(UserWarning):
     """Part of a log failed its CRC or framing checks: that part is skipped, the rest is read."""
+
+
+class OutputFileError(FistoolError):
+    """An output path cannot take a file (a folder, a device, a pipe)."""
+
+    def __init__(self, path: str, reason: str) -> None:
+        self.path = path
+        self.reason = reason
+        super().__init__(f"{path}: {reason}")

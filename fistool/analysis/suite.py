@@ -19,10 +19,13 @@ An expectation is ``PATH OP VALUE``: ``PATH`` a dotted path into the run's ``sum
 
 from __future__ import annotations
 
+import contextlib
 import json
+import multiprocessing
 import operator
 import os
 import re
+import signal
 import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -32,6 +35,7 @@ from typing import Any
 
 from fistool.config import Seed, from_dict, read_toml
 from fistool.errors import FistoolError, ScenarioError
+from fistool.files import atomic_path, write_text
 from fistool.sim.scenario import find_experiment_file, parse_value
 
 _EXPECT = re.compile(r"^\s*([A-Za-z0-9_.\-]+)\s*(==|=|!=|<=|>=|<|>)\s*(.+?)\s*$")
@@ -156,6 +160,17 @@ def load_suite(name_or_file: str) -> tuple[Suite, dict[str, list[Expectation]]]:
     return suite, exps
 
 
+_STOP: Any = None  # in a worker: the suite's stop event (set when the suite is interrupted)
+
+
+def _worker_init(stop: Any) -> None:
+    """Suite workers ignore SIGINT but inside a run (whose own handler ends it between ticks),
+    so Ctrl-C never kills a worker mid-write or prints its traceback; the parent stops them."""
+    global _STOP
+    _STOP = stop
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _run_one(run: SuiteRun, out_dir: str) -> dict[str, Any]:
     """Worker: run, log and analyse one suite entry; errors become a failed result."""
     from fistool.analysis.report import analyze_log
@@ -163,6 +178,18 @@ def _run_one(run: SuiteRun, out_dir: str) -> dict[str, Any]:
 
     t0 = time.perf_counter()
     log = Path(out_dir) / "runs" / f"{run.name}.mcap"
+    res: dict[str, Any] = {
+        "name": run.name,
+        "summary": None,
+        "error": None,
+        "interrupted": False,
+        "wall_s": 0.0,
+        "log": str(log),
+    }
+    if _STOP is not None and _STOP.is_set():
+        res["interrupted"] = True
+        res["error"] = "not run: the suite was interrupted"
+        return res
     try:
         lr = run_and_log(
             run.scenario,
@@ -172,22 +199,18 @@ def _run_one(run: SuiteRun, out_dir: str) -> dict[str, Any]:
             seed=run.seed,
             out=log,
         )
-        an = analyze_log(lr.log_path, Path(out_dir) / "runs" / run.name)
-        return {
-            "name": run.name,
-            "summary": an.summary,
-            "error": None,
-            "wall_s": time.perf_counter() - t0,
-            "log": str(log),
-        }
+        if lr.summary.interrupted:
+            res["interrupted"] = True
+            res["error"] = f"interrupted at {lr.summary.duration_s:.2f} s (its log is kept)"
+        else:
+            res["summary"] = analyze_log(lr.log_path, Path(out_dir) / "runs" / run.name).summary
     except FistoolError as err:
-        return {
-            "name": run.name,
-            "summary": None,
-            "error": str(err),
-            "wall_s": time.perf_counter() - t0,
-            "log": str(log),
-        }
+        res["error"] = str(err)
+    except KeyboardInterrupt:
+        res["interrupted"] = True
+        res["error"] = "interrupted"
+    res["wall_s"] = time.perf_counter() - t0
+    return res
 
 
 @dataclass
@@ -197,10 +220,11 @@ class SuiteResult:
     runs: list[dict[str, Any]] = field(default_factory=list)
     out_dir: Path = Path()
     wall_s: float = 0.0
+    interrupted: bool = False
 
     @property
     def passed(self) -> bool:
-        return all(r["pass"] for r in self.rows)
+        return not self.interrupted and all(r["pass"] for r in self.rows)
 
 
 def run_suite(
@@ -209,7 +233,11 @@ def run_suite(
     jobs: int | None = None,
     progress: Callable[[int, int, str, bool], None] | None = None,
 ) -> SuiteResult:
-    """Run every entry of a suite (in ``jobs`` processes), check expectations, write the report."""
+    """Run every entry of a suite (in ``jobs`` processes), check expectations, write the report.
+
+    Ctrl-C stops the suite: runs in progress end between ticks and keep their logs, runs not
+    started are not started, and the report is written with what finished, marked interrupted.
+    """
     suite, exps = load_suite(name_or_file)
     out = Path(out_dir) if out_dir is not None else Path("reports") / suite.suite
     try:
@@ -221,27 +249,43 @@ def run_suite(
     jobs = max(1, jobs or os.cpu_count() or 1)
     t0 = time.perf_counter()
     results: dict[str, dict[str, Any]] = {}
+    interrupted = False
     if jobs == 1 or len(suite.runs) == 1:
-        for i, r in enumerate(suite.runs):
-            res = _run_one(r, str(out))
-            results[r.name] = res
-            if progress:
-                progress(i + 1, len(suite.runs), r.name, res["error"] is None)
-    else:
-        with ProcessPoolExecutor(max_workers=min(jobs, len(suite.runs))) as pool:
-            futs = {pool.submit(_run_one, r, str(out)): r.name for r in suite.runs}
-            for k, f in enumerate(as_completed(futs), start=1):
-                res = f.result()
-                results[futs[f]] = res
+        try:
+            for i, r in enumerate(suite.runs):
+                res = _run_one(r, str(out))
+                results[r.name] = res
                 if progress:
-                    progress(k, len(suite.runs), futs[f], res["error"] is None)
-    result = SuiteResult(suite, out_dir=out, wall_s=time.perf_counter() - t0)
+                    progress(i + 1, len(suite.runs), r.name, res["error"] is None)
+                if res["interrupted"]:
+                    interrupted = True
+                    break
+        except KeyboardInterrupt:  # between two runs
+            interrupted = True
+    else:
+        interrupted = _run_pool(suite, str(out), min(jobs, len(suite.runs)), results, progress)
+    result = SuiteResult(
+        suite, out_dir=out, wall_s=time.perf_counter() - t0, interrupted=interrupted
+    )
     for r in suite.runs:
-        res = results[r.name]
+        res = results.get(r.name) or {
+            "name": r.name,
+            "summary": None,
+            "error": "not run: the suite was interrupted",
+            "interrupted": True,
+            "wall_s": 0.0,
+            "log": "",
+        }
         result.runs.append(res)
         if res["error"] is not None:
             result.rows.append(
-                {"run": r.name, "expect": "(run)", "found": res["error"], "pass": False}
+                {
+                    "run": r.name,
+                    "expect": "(run)",
+                    "found": res["error"],
+                    "pass": False,
+                    "interrupted": res["interrupted"],
+                }
             )
             continue
         for e in exps[r.name]:
@@ -251,15 +295,61 @@ def run_suite(
     return result
 
 
+def _run_pool(
+    suite: Suite,
+    out: str,
+    workers: int,
+    results: dict[str, dict[str, Any]],
+    progress: Callable[[int, int, str, bool], None] | None,
+) -> bool:
+    """Run the suite's entries in worker processes; whether Ctrl-C stopped it."""
+    ctx = multiprocessing.get_context()
+    stop = ctx.Event()
+    pool = ProcessPoolExecutor(
+        max_workers=workers, mp_context=ctx, initializer=_worker_init, initargs=(stop,)
+    )
+    futs = {pool.submit(_run_one, r, out): r.name for r in suite.runs}
+    k = 0
+
+    def collect(f: Any) -> None:
+        nonlocal k
+        k += 1
+        res = f.result()
+        results[futs[f]] = res
+        if progress:
+            progress(k, len(suite.runs), futs[f], res["error"] is None)
+
+    try:
+        for f in as_completed(futs):
+            collect(f)
+            if results[futs[f]]["interrupted"]:
+                raise KeyboardInterrupt  # a worker's run was stopped: stop the suite with it
+        pool.shutdown()
+        return False
+    except KeyboardInterrupt:
+        stop.set()  # runs not started yet return at once
+        for f in futs:
+            f.cancel()
+        for proc in list(getattr(pool, "_processes", {}).values()):
+            with contextlib.suppress(OSError):  # end the runs in progress between ticks
+                os.kill(proc.pid, signal.SIGINT)
+        try:
+            for f in as_completed([f for f in futs if not f.cancelled()], timeout=120):
+                if futs[f] not in results:
+                    collect(f)
+        except (KeyboardInterrupt, TimeoutError):
+            pass  # a second Ctrl-C, or a run that would not stop: report what there is
+        pool.shutdown(wait=False, cancel_futures=True)
+        return True
+
+
 def write_suite_report(res: SuiteResult) -> None:
     from fistool.analysis.report import CSS, _html_table, _md_table
 
     out = res.out_dir
     n_fail = sum(not r["pass"] for r in res.rows)
     head = ["run", "expectation", "found", "result"]
-    table = [head] + [
-        [r["run"], r["expect"], r["found"], "pass" if r["pass"] else "FAIL"] for r in res.rows
-    ]
+    table = [head] + [[r["run"], r["expect"], r["found"], _verdict(r)] for r in res.rows]
     runs = [["run", "scenario", "robot", "controller", "fell", "steps", "wall [s]", "report"]]
     for rr in res.runs:
         s = rr["summary"] or {}
@@ -276,43 +366,56 @@ def write_suite_report(res: SuiteResult) -> None:
             ]
         )
     verdict = "PASS" if n_fail == 0 else f"FAIL ({n_fail} of {len(res.rows)} expectations failed)"
+    if res.interrupted:
+        done = sum(r["summary"] is not None for r in res.runs)
+        verdict = f"INTERRUPTED ({done} of {len(res.runs)} runs finished)"
     title = f"Suite {res.suite.suite}: {verdict}"
-    (out / "results.json").write_text(
+    write_text(
+        out / "results.json",
         json.dumps(
             {
                 "suite": res.suite.suite,
-                "passed": n_fail == 0,
+                "passed": res.passed,
+                "interrupted": res.interrupted,
                 "rows": res.rows,
                 "runs": [{k: v for k, v in r.items()} for r in res.runs],
             },
             indent=2,
             default=str,
-        )
+        ),
     )
     import csv
 
-    with open(out / "results.csv", "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerows(table)
-    (out / "report.md").write_text(
-        f"# {title}\n\n{res.suite.description}\n\n{_md_table(table)}\n\n## Runs\n\n{_md_table(runs)}\n\nRan in {res.wall_s:.1f} s.\n"
+    with atomic_path(out / "results.csv") as tmp, open(tmp, "w", newline="") as f:
+        csv.writer(f).writerows(table)
+    write_text(
+        out / "report.md",
+        f"# {title}\n\n{res.suite.description}\n\n{_md_table(table)}\n\n## Runs\n\n{_md_table(runs)}\n\nRan in {res.wall_s:.1f} s.\n",
     )
     classes = {i: ("pass" if r["pass"] else "fail") for i, r in enumerate(res.rows)}
-    (out / "index.html").write_text(
+    write_text(
+        out / "index.html",
         f"<!doctype html><html><head><meta charset='utf-8'><title>{title}</title><style>{CSS}</style></head><body>"
         f"<h1>{title}</h1><p>{res.suite.description}</p>{_html_table(table, classes)}<h2>Runs</h2>{_html_table(runs)}"
-        f"<p>Ran in {res.wall_s:.1f} s. Each run's own report: runs/NAME/index.html.</p></body></html>"
+        f"<p>Ran in {res.wall_s:.1f} s. Each run's own report: runs/NAME/index.html.</p></body></html>",
     )
+
+
+def _verdict(row: dict[str, Any]) -> str:
+    if row.get("interrupted"):
+        return "stopped"
+    return "pass" if row["pass"] else "FAIL"
 
 
 def format_suite(res: SuiteResult) -> str:
     lines = []
     for r in res.rows:
-        lines.append(
-            f"{'pass' if r['pass'] else 'FAIL'}  {r['run']}: {r['expect']}  (found {r['found']})"
-        )
+        lines.append(f"{_verdict(r)}  {r['run']}: {r['expect']}  (found {r['found']})")
     n_fail = sum(not r["pass"] for r in res.rows)
     lines.append(
         f"{len(res.rows) - n_fail}/{len(res.rows)} expectations passed in {res.wall_s:.1f} s; report: {res.out_dir / 'index.html'}"
     )
+    if res.interrupted:
+        done = sum(r["summary"] is not None for r in res.runs)
+        lines.append(f"interrupted: {done} of {len(res.runs)} runs finished; the report is partial")
     return "\n".join(lines)
