@@ -30,12 +30,33 @@ def check_output_file(path: str | Path) -> Path:
     return p
 
 
+def make_folder(path: str | Path, target: str | Path | None = None) -> Path:
+    """Create folder ``path`` (and its parents) for ``target`` (default: the folder itself),
+    or say which part of the path is in the way, naming ``target``."""
+    p = Path(path)
+    name = str(target if target is not None else p)
+    for q in (p, *p.parents):
+        if q.exists():
+            if not q.is_dir():
+                raise OutputFileError(
+                    name, f"cannot create its folder: {q} is a file; choose another --out"
+                )
+            break
+    try:
+        p.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise OutputFileError(
+            name, f"cannot create its folder {p} ({err.strerror}); choose another --out"
+        ) from err
+    return p
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | Path) -> Iterator[Path]:
     """A temporary path beside ``path`` (same suffix) to write to; renamed onto ``path`` when the
     block ends without error, removed when it raises."""
     p = check_output_file(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
+    make_folder(p.parent, p)
     fd, name = tempfile.mkstemp(dir=p.parent, prefix=f".{p.stem}-", suffix=f".part{p.suffix}")
     os.close(fd)
     tmp = Path(name)

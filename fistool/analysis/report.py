@@ -33,7 +33,7 @@ from fistool.analysis.gait import GaitParams, segment_gait, strides
 from fistool.analysis.recovery import RecoveryParams, disturbances, recovery_metrics
 from fistool.analysis.segments import command_segments
 from fistool.errors import DamagedLogWarning, LogFormatError, UnfinishedLogWarning
-from fistool.files import atomic_path, write_text
+from fistool.files import atomic_path, make_folder, write_text
 from fistool.log.frames import LogFrames, load_frames
 
 SCHEMA = "fistool.summary/1"
@@ -246,10 +246,7 @@ def foxglove_layout(legs: list[str]) -> dict[str, Any]:
 def write_report(an: Analysis, out_dir: str | Path, figures: bool = True) -> list[Path]:
     """Write the report folder; returns the files written."""
     out = Path(out_dir)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise LogFormatError(str(out), f"cannot create the report folder ({err.strerror})") from err
+    make_folder(out)
     s = an.summary
     legs = list(s["steps"].keys())
     files: list[Path] = []

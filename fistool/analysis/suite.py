@@ -35,7 +35,7 @@ from typing import Any
 
 from fistool.config import Seed, from_dict, read_toml
 from fistool.errors import FistoolError, ScenarioError
-from fistool.files import atomic_path, write_text
+from fistool.files import atomic_path, make_folder, write_text
 from fistool.sim.scenario import find_experiment_file, parse_value
 
 _EXPECT = re.compile(r"^\s*([A-Za-z0-9_.\-]+)\s*(==|=|!=|<=|>=|<|>)\s*(.+?)\s*$")
@@ -240,12 +240,7 @@ def run_suite(
     """
     suite, exps = load_suite(name_or_file)
     out = Path(out_dir) if out_dir is not None else Path("reports") / suite.suite
-    try:
-        (out / "runs").mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise ScenarioError(
-            str(out), "--out", f"cannot create the report folder ({err.strerror})"
-        ) from err
+    make_folder(out / "runs")
     jobs = max(1, jobs or os.cpu_count() or 1)
     t0 = time.perf_counter()
     results: dict[str, dict[str, Any]] = {}

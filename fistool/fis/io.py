@@ -21,8 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from fistool.errors import TableFileError
-from fistool.files import atomic_path
+from fistool.errors import OutputFileError, TableFileError
+from fistool.files import atomic_path, make_folder
 from fistool.fis.tables import FISParams, FISTables
 
 FORMAT, VERSION = "fistool-fis-tables", 1
@@ -74,9 +74,9 @@ def check_writable(path: str | Path) -> Path:
     """Fail now, not after a long computation, if the table file cannot be written."""
     p = table_path(path)
     try:
-        p.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise TableFileError(str(p), f"cannot write: {err.strerror}; choose another --out") from err
+        make_folder(p.parent, p)
+    except OutputFileError as err:
+        raise TableFileError(str(p), f"cannot write: {err.reason}") from err
     for q in {Path(path), p}:  # `--out /dev/full` must not become /dev/full.npz
         if q.exists() and not q.is_file():
             raise TableFileError(

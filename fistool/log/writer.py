@@ -19,7 +19,8 @@ from typing import Any
 import orjson
 from mcap.writer import CompressionType, Writer
 
-from fistool.errors import LogFormatError
+from fistool.errors import LogFormatError, OutputFileError
+from fistool.files import make_folder
 from fistool.log.schema import (
     FRAME_TRANSFORM_SCHEMA,
     META_NAME,
@@ -38,10 +39,14 @@ def check_log_path(path: str | Path) -> Path:
     p = Path(path)
     if p.exists() and p.is_dir():
         raise LogFormatError(str(p), "is a folder; give a file name ending in .mcap")
+    if p.exists() and not p.is_file():  # opening a FIFO for writing would wait for a reader
+        raise LogFormatError(
+            str(p), "is not a regular file (a device or a pipe); choose another --out"
+        )
     try:
-        p.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise LogFormatError(str(p), f"cannot create its folder ({err.strerror})") from err
+        make_folder(p.parent, p)
+    except OutputFileError as err:
+        raise LogFormatError(str(p), err.reason) from err
     if not os.access(p.parent, os.W_OK) or (p.exists() and not os.access(p, os.W_OK)):
         raise LogFormatError(str(p), "not writable; choose another --out")
     return p

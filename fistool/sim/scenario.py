@@ -301,11 +301,16 @@ def find_experiment_file(name_or_file: str) -> Path | None:
         ScenarioError: a ``.toml`` path that does not exist or is a folder.
     """
     p = Path(name_or_file)
-    if p.suffix == ".toml" or p.is_file():
+    if p.suffix == ".toml" or p.is_file() or (p.exists() and not p.is_dir()):
         if not p.is_file():
-            raise ScenarioError(
-                str(p), "", "no such file" if not p.exists() else "is a folder, not a TOML file"
+            why = (
+                "no such file"
+                if not p.exists()
+                else "is a folder, not a TOML file"
+                if p.is_dir()
+                else "is not a regular file (a device or a pipe); give a TOML file"
             )
+            raise ScenarioError(str(p), "", why)
         return p
     for d in experiments_dirs():
         c = d / f"{name_or_file}.toml"
@@ -418,7 +423,9 @@ def load_scenario(
 def _blame(err: ScenarioError, file: str, given: list[tuple[str, str]]) -> str:
     """The input to name for ``err``: the command-line option that set its key, else the file."""
     for key, source in reversed(given):  # the last --set of a key is the one that holds
-        if err.key == key or err.key.startswith((f"{key}.", f"{key}[")):
+        inside = err.key.startswith((f"{key}.", f"{key}["))  # an error in what it set
+        above = key.startswith(f"{err.key}.")  # an error in a table it created or changed
+        if err.key == key or inside or above:
             return source
     return err.file if err.file and not err.file.startswith("--") else file
 
