@@ -8,7 +8,23 @@ from __future__ import annotations
 
 
 class FistoolError(Exception):
-    """Root of every error fistool raises on purpose."""
+    """Root of every error fistool raises on purpose.
+
+    Its text is always one line: control characters from user input (a newline in a
+    ``--set`` value or a file name) are shown escaped (``\\n``).
+    """
+
+    def __str__(self) -> str:
+        return one_line(super().__str__())
+
+
+def one_line(text: str) -> str:
+    """``text`` with every control character escaped, so it prints as one line."""
+    if text.isprintable():
+        return text
+    return "".join(
+        c if c.isprintable() or c == " " else c.encode("unicode_escape").decode() for c in text
+    )
 
 
 class RobotModelError(FistoolError):

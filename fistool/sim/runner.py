@@ -122,7 +122,8 @@ def prepare_robot(sc: Scenario) -> RobotModel:
 
 
 class _InterruptFlag:
-    """Turns SIGINT into a flag the run loop checks between ticks (main thread only).
+    """Turns SIGINT and SIGTERM into a flag the run loop checks between ticks (main thread
+    only), so Ctrl-C or a job scheduler's kill still ends the run with a finished log.
 
     A KeyboardInterrupt raised inside the MCAP writer's chunk builder could leave a chunk half
     written, and the log then read as unfinished; the flag ends the run at a tick boundary.
@@ -130,17 +131,19 @@ class _InterruptFlag:
 
     def __init__(self) -> None:
         self.raised = False
-        self._previous: Any = None
+        self._previous: dict[int, Any] = {}
         if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, self._handle)
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                self._previous[sig] = signal.signal(sig, self._handle)
 
     def _handle(self, signum: int, frame: object) -> None:
         self.raised = True
 
     def restore(self) -> None:
-        if self._previous is not None:
-            signal.signal(signal.SIGINT, self._previous)
-            self._previous = None
+        for sig, handler in self._previous.items():
+            if handler is not None:  # None: the handler was not set from Python
+                signal.signal(sig, handler)
+        self._previous = {}
 
 
 class ScenarioRun:

@@ -34,7 +34,8 @@ from fistool.errors import ScenarioError
 from fistool.sim.mjcf import SimParams
 
 LEG_NAMES = ("LF", "RF", "LH", "RH")
-MAX_DURATION_S = 3600.0  # an hour of simulated time: ~2 M ticks, the log a few GB
+MAX_DURATION_S = 3600.0  # an hour of simulated time: 1.8 M ticks at 500 Hz, the log a few GB
+MAX_TICKS = 3.6e6  # control ticks of one run (an hour at 1 kHz)
 RATE_RANGE_HZ = (50.0, 20000.0)
 RateHz = Annotated[float, Bounds(*RATE_RANGE_HZ)]
 YawRate = Annotated[float, Bounds(-20.0, 20.0)]  # rad/s
@@ -273,7 +274,16 @@ class Scenario:
     def __post_init__(self) -> None:
         if not self.duration_s > 0:
             raise ScenarioError("", "duration_s", f"expected > 0, got {self.duration_s}")
-        if self.duration_s * self.rates.control_hz < 1:
+        ticks = self.duration_s * self.rates.control_hz
+        if ticks > MAX_TICKS:
+            raise ScenarioError(
+                "",
+                "duration_s",
+                f"{self.duration_s:g} s at rates.control_hz = {self.rates.control_hz:g} is "
+                f"{ticks:.3g} control ticks, more than {MAX_TICKS:.3g} (an hour at 1 kHz); "
+                "shorten the run or lower the rate",
+            )
+        if ticks < 1:
             raise ScenarioError(
                 "",
                 "duration_s",

@@ -152,6 +152,37 @@ def test_ctrl_c_stops_a_suite_and_writes_the_partial_report(tmp_path):
     assert "INTERRUPTED (0 of 4 runs finished)" in (out / "report.md").read_text()
 
 
+def test_a_terminated_run_finishes_its_log(tmp_path):
+    # A job scheduler's kill (SIGTERM) ends the run between ticks, as Ctrl-C does.
+    from fistool.log.reader import read_log
+
+    out = tmp_path / "term.mcap"
+    p = subprocess.Popen(
+        [
+            FISTOOL,
+            "run",
+            "scenario",
+            "stand",
+            "--set",
+            "duration_s=60",
+            "--quiet",
+            "--out",
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.time() + 60
+    while time.time() < deadline and not (out.exists() and out.stat().st_size > 200_000):
+        time.sleep(0.1)
+    p.terminate()
+    stdout, stderr = p.communicate(timeout=60)
+    assert p.returncode == 0 and "interrupted" in stdout, stderr
+    log = read_log(out)
+    assert not log.unfinished and not log.damaged and log.summary["interrupted"] is True
+
+
 def test_ctrl_c_during_precompute_keeps_the_previous_table_file(tmp_path):
     out = tmp_path / "t.npz"
     out.write_bytes(b"previous tables")

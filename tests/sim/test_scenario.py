@@ -103,6 +103,11 @@ def test_bad_scenarios_fail_naming_file_key_and_type(tmp_path, text, key, expect
         ("[rates]\ncontrol_hz = 10\nphysics_hz = 1000", "rates.control_hz", "in [50, 20000]"),
         ("duration_s = 1e9", "duration_s", "in (0, 3600]"),
         ("duration_s = 1e-9", "duration_s", "shorter than one control tick"),
+        (
+            "duration_s = 3600\n[rates]\ncontrol_hz = 2000\nphysics_hz = 2000",
+            "duration_s",
+            "7.2e+06 control ticks, more than 3.6e+06",
+        ),
         ("seed = -1", "seed", "in [0, 4294967295]"),
         ("[sensor_noise]\njoint_pos_rad = -0.1", "sensor_noise.joint_pos_rad", ">= 0"),
         ("command_ramp_s = -1", "command_ramp_s", ">= 0"),
