@@ -16,7 +16,7 @@ bound, and is classified as:
 - ``messy``: an error, but not one line (click's usage box, several lines).
 
 The cases are the families of issue 16: scenario TOML, ``--set``, URDF, MCAP damage, table
-files, signals, disk.
+files, signals, disk, plus command-line options out of range.
 """
 
 from __future__ import annotations
@@ -517,7 +517,39 @@ def table_cases(tmp: Path, env: dict[str, str], cwd: str) -> list[Case]:
     return cases
 
 
-def _interrupt(argv: list[str], wait_for: Callable[[], bool], cwd: str, after_s: float = 0.0):
+def option_cases(tmp: Path) -> list[Case]:
+    """Command-line options outside their range (the log is made by the MCAP family)."""
+    log = str(tmp / "good.mcap")
+    return [
+        Case("options", "--nodes 100000", ["precompute", "go1", "--nodes", "100000"], timeout_s=60),
+        Case("options", "--mu nan", ["precompute", "go1", "--mu", "nan"]),
+        Case("options", "--fz-max inf", ["precompute", "go1", "--fz-max", "inf"]),
+        Case("options", "--sweep-limit -1", ["precompute", "go1", "--sweep-limit", "-1"]),
+        Case(
+            "options",
+            "--start nan",
+            ["analyze", "log", log, "--start", "nan", "--no-figures", "--out", str(tmp / "o1")],
+        ),
+        Case(
+            "options",
+            "--end -5",
+            ["analyze", "log", log, "--end", "-5", "--no-figures", "--out", str(tmp / "o2")],
+        ),
+        Case("options", "--jobs 0", ["report", "smoke", "--jobs", "0", "--out", str(tmp / "j0")]),
+        Case("options", "--jobs -1", ["report", "smoke", "--jobs", "-1", "--out", str(tmp / "j1")]),
+        Case("options", "--controller jump", ["run", "scenario", "stand", "--controller", "jump"]),
+        Case("options", "missing argument", ["analyze", "log"]),
+        Case("options", "unknown option", ["run", "scenario", "stand", "--bogus"]),
+    ]
+
+
+def _interrupt(
+    argv: list[str],
+    wait_for: Callable[[], bool],
+    cwd: str,
+    after_s: float = 0.0,
+    sig: int = signal.SIGINT,
+):
     def run(case: Case, env: dict[str, str]) -> tuple[int, str, str] | None:
         p = subprocess.Popen(
             [sys.executable, "-m", "fistool.cli", *argv],
@@ -533,7 +565,7 @@ def _interrupt(argv: list[str], wait_for: Callable[[], bool], cwd: str, after_s:
         while time.time() - t0 < 120 and not wait_for():
             time.sleep(0.05)
         time.sleep(after_s)
-        os.killpg(p.pid, signal.SIGINT)  # Ctrl-C reaches the whole foreground group
+        os.killpg(p.pid, sig)  # Ctrl-C reaches the whole foreground group
         try:
             out, err = p.communicate(timeout=120)
         except subprocess.TimeoutExpired:
@@ -568,6 +600,41 @@ def signal_cases(tmp: Path, cwd: str) -> list[Case]:
                 ["run", "scenario", "trot", "--set", "duration_s=60", "--quiet", "--out", str(log)],
                 lambda: log.exists() and log.stat().st_size > 300_000,
                 cwd,
+            ),
+        )
+    )
+    log2 = tmp / "term.mcap"
+
+    def log_finished(r: subprocess.CompletedProcess[str]) -> str:
+        from fistool.log.reader import read_log
+
+        try:
+            d = read_log(log2)
+        except Exception:  # noqa: BLE001
+            return "lost"
+        return "clean" if d.summary is not None and not d.unfinished else "lost"
+
+    cases.append(
+        Case(
+            "signals",
+            "SIGTERM during a run",
+            [],
+            "custom",
+            check=log_finished,
+            run=_interrupt(
+                [
+                    "run",
+                    "scenario",
+                    "trot",
+                    "--set",
+                    "duration_s=60",
+                    "--quiet",
+                    "--out",
+                    str(log2),
+                ],
+                lambda: log2.exists() and log2.stat().st_size > 300_000,
+                cwd,
+                sig=signal.SIGTERM,
             ),
         )
     )
@@ -741,6 +808,7 @@ def main() -> None:
         "tables": lambda: table_cases(tmp, env, cwd),
         "signals": lambda: signal_cases(tmp, cwd),
         "disk": lambda: disk_cases(tmp),
+        "options": lambda: option_cases(tmp),
     }
     chosen = a.family or list(fams)
     cases = [c for f in chosen for c in fams[f]()]

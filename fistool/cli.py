@@ -282,7 +282,9 @@ def analyze_logs_cmd(logs: tuple[str, ...], out: str) -> None:
 @main.command()
 @click.argument("suite")
 @click.option("--out", type=PATH, default=None, help="Report folder [reports/SUITE].")
-@click.option("--jobs", type=int, default=None, help="Parallel runs [number of cores].")
+@click.option(
+    "--jobs", type=click.IntRange(1, 1024), default=None, help="Parallel runs [number of cores]."
+)
 def report(suite: str, out: str | None, jobs: int | None) -> None:
     """Run SUITE (a suite name or TOML file), analyse every run, check its expectations.
 

@@ -32,7 +32,7 @@ from fistool.analysis.cot import cost_of_transport
 from fistool.analysis.gait import GaitParams, segment_gait, strides
 from fistool.analysis.recovery import RecoveryParams, disturbances, recovery_metrics
 from fistool.analysis.segments import command_segments
-from fistool.errors import DamagedLogWarning, LogFormatError, UnfinishedLogWarning
+from fistool.errors import DamagedLogWarning, LogFormatError, ParameterError, UnfinishedLogWarning
 from fistool.files import atomic_path, make_folder, write_text
 from fistool.log.frames import LogFrames, load_frames
 
@@ -482,6 +482,9 @@ def analyze_log(
     figures: bool = True,
 ) -> Analysis:
     """Analyse a log and write its report folder (default ``reports/<log stem>/``)."""
+    for name, v in (("--start", start_s), ("--end", end_s)):
+        if v is not None and not (math.isfinite(v) and v >= 0):
+            raise ParameterError(name, v, "a simulated time >= 0, in s")
     if start_s is not None and end_s is not None and end_s <= start_s:
         raise LogFormatError(str(path), f"--end ({end_s}) must be after --start ({start_s})")
     an = analyze(path, start_s, end_s)

@@ -35,6 +35,9 @@ GRAVITY = 9.81
 FZ_MAX_WEIGHTS = 4.0  # default normal force cap: this many robot weights per leg
 
 
+MAX_NODES = 1000  # nodes per leg sweep (sub-millimetre spacing on any legged robot)
+
+
 @dataclass(frozen=True)
 class FISParams:
     """Parameters of a precomputation; ``None`` fields resolve from the robot.
@@ -59,8 +62,9 @@ class FISParams:
     sweep_limit_frac: float | None = None
 
     def __post_init__(self) -> None:
-        if not isinstance(self.n_nodes, int) or self.n_nodes < 2:
-            raise ParameterError("nodes", self.n_nodes, "an integer >= 2")
+        if not isinstance(self.n_nodes, int) or not 2 <= self.n_nodes <= MAX_NODES:
+            # The mixed-area table grows as (legs x nodes)^2: 400 nodes take 4 s, 1000 about 25.
+            raise ParameterError("nodes", self.n_nodes, f"an integer in [2, {MAX_NODES}]")
         if self.dims not in (2, 3):
             raise ParameterError("dims", self.dims, "2 or 3")
         if self.mu is not None and not (np.isfinite(self.mu) and self.mu > 0):
