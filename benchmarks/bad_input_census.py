@@ -580,14 +580,21 @@ def signal_cases(tmp: Path, cwd: str) -> list[Case]:
     cases: list[Case] = []
     log = tmp / "int.mcap"
 
-    def log_readable(r: subprocess.CompletedProcess[str]) -> str:
-        from fistool.log.reader import read_log
+    def kept(path: Path, finished: bool) -> Callable[[subprocess.CompletedProcess[str]], str]:
+        """The run's log is readable (and, with ``finished``, has its summary and footer)."""
 
-        try:
-            d = read_log(log)
-        except Exception:  # noqa: BLE001
-            return "lost"
-        return "clean" if d.messages.get("/state") and r.returncode in (0, 130) else "lost"
+        def check(r: subprocess.CompletedProcess[str]) -> str:
+            from fistool.log.reader import read_log
+
+            try:
+                d = read_log(path)
+            except Exception:  # noqa: BLE001
+                return "lost"
+            if finished:
+                return "clean" if d.summary is not None and not d.unfinished else "lost"
+            return "clean" if d.messages.get("/state") and r.returncode in (0, 130) else "lost"
+
+        return check
 
     cases.append(
         Case(
@@ -595,7 +602,7 @@ def signal_cases(tmp: Path, cwd: str) -> list[Case]:
             "Ctrl-C during a run",
             [],
             "custom",
-            check=log_readable,
+            check=kept(log, finished=False),
             run=_interrupt(
                 ["run", "scenario", "trot", "--set", "duration_s=60", "--quiet", "--out", str(log)],
                 lambda: log.exists() and log.stat().st_size > 300_000,
@@ -605,22 +612,13 @@ def signal_cases(tmp: Path, cwd: str) -> list[Case]:
     )
     log2 = tmp / "term.mcap"
 
-    def log_finished(r: subprocess.CompletedProcess[str]) -> str:
-        from fistool.log.reader import read_log
-
-        try:
-            d = read_log(log2)
-        except Exception:  # noqa: BLE001
-            return "lost"
-        return "clean" if d.summary is not None and not d.unfinished else "lost"
-
     cases.append(
         Case(
             "signals",
             "SIGTERM during a run",
             [],
             "custom",
-            check=log_finished,
+            check=kept(log2, finished=True),
             run=_interrupt(
                 [
                     "run",

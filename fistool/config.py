@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import functools
 import math
 import tomllib
 import types
@@ -24,7 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, TypeVar, get_args, get_origin, get_type_hints
 
-from fistool.errors import FistoolError, ScenarioError
+from fistool.errors import FistoolError, ParameterError, ScenarioError
 
 T = TypeVar("T")
 
@@ -67,6 +68,46 @@ Fraction = Annotated[float, Bounds(0.0, 1.0)]
 PositiveInt = Annotated[int, Bounds(1)]
 Seed = Annotated[int, Bounds(0, 2**32 - 1)]  # numpy's seed range
 Speed = Annotated[float, Bounds(-20.0, 20.0)]  # m/s: faster than any legged robot walks
+
+
+@functools.cache
+def _declared_bounds(cls: type) -> tuple[tuple[str, tuple[Bounds, ...], bool], ...]:
+    """``(field, bounds, is a number)`` of a dataclass's fields, from their annotations."""
+
+    def bounds(tp: Any) -> tuple[Bounds, ...]:
+        if get_origin(tp) is Annotated:
+            return tuple(m for m in get_args(tp)[1:] if isinstance(m, Bounds))
+        if get_origin(tp) in (typing.Union, types.UnionType):
+            return tuple(b for a in get_args(tp) for b in bounds(a))
+        return ()
+
+    def numeric(tp: Any) -> bool:
+        if get_origin(tp) is Annotated:
+            return numeric(get_args(tp)[0])
+        if get_origin(tp) in (typing.Union, types.UnionType):
+            return any(numeric(a) for a in get_args(tp))
+        return tp in (float, int)
+
+    hints = get_type_hints(cls, include_extras=True)
+    return tuple(
+        (f.name, bounds(hints[f.name]), numeric(hints[f.name])) for f in dataclasses.fields(cls)
+    )
+
+
+def check_bounds(obj: Any, prefix: str) -> None:
+    """Raise :class:`ParameterError` for the first number of dataclass ``obj`` that is not
+    finite or lies outside its declared :class:`Bounds` (for values built in Python; files are
+    checked by :func:`convert`, which names the key in the file)."""
+    cls: Any = type(obj)  # a class is hashable: the cache keys on it
+    for name, bounds, numeric in _declared_bounds(cls):
+        v = getattr(obj, name)
+        if not numeric or v is None or isinstance(v, bool) or not isinstance(v, int | float):
+            continue
+        if not math.isfinite(v):
+            raise ParameterError(f"{prefix}.{name}", v, "a finite number")
+        for b in bounds:
+            if not b.contains(v):
+                raise ParameterError(f"{prefix}.{name}", v, f"a number {b.describe()}")
 
 
 def read_toml(path: Path, what: str = "file") -> dict[str, Any]:

@@ -22,7 +22,7 @@ import daqp
 import numpy as np
 from numpy.typing import NDArray
 
-from fistool.config import Bounds, NonNegative, Positive
+from fistool.config import Bounds, NonNegative, Positive, check_bounds
 from fistool.errors import ParameterError
 
 FloatArray = NDArray[np.float64]
@@ -85,15 +85,7 @@ class BalanceGains:
                 self.friction_pyramid,
                 " or ".join(FRICTION_PYRAMIDS),
             )
-        for k, v in self.__dict__.items():
-            if k == "friction_pyramid" or (v is None and k in ("kp_lateral", "kd_lateral")):
-                continue
-            if not np.isfinite(v) or v < 0:
-                raise ParameterError(f"controller.balance.{k}", v, "a finite number >= 0")
-        if not 0 < self.friction_margin <= 1:
-            raise ParameterError(
-                "controller.balance.friction_margin", self.friction_margin, "in (0, 1]"
-            )
+        check_bounds(self, "controller.balance")
 
 
 def friction_pyramid(mu: float, shape: str, mu_cone: float | None = None) -> FloatArray:

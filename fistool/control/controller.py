@@ -18,7 +18,7 @@ from typing import Annotated, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from fistool.config import Bounds, Fraction, NonNegative, Positive
+from fistool.config import Bounds, Fraction, NonNegative, Positive, check_bounds
 from fistool.control.balance import GRAVITY, BalanceGains, ForceQP
 from fistool.control.gait import (
     TROT_OFFSETS,
@@ -80,14 +80,7 @@ class ControllerParams:
     def __post_init__(self) -> None:
         if self.kind not in CONTROLLERS:
             raise ParameterError("controller.kind", self.kind, f"one of {', '.join(CONTROLLERS)}")
-        for name in ("swing_time_s", "swing_kp_per_kg", "max_step_frac"):
-            v = getattr(self, name)
-            if not np.isfinite(v) or v <= 0:
-                raise ParameterError(f"controller.{name}", v, "a positive number")
-        for name in ("stance_time_s", "step_height_m"):
-            v = getattr(self, name)
-            if v is not None and (not np.isfinite(v) or v <= 0):
-                raise ParameterError(f"controller.{name}", v, "a positive number")
+        check_bounds(self, "controller")
 
 
 def make_scheduler(robot: RobotModel, p: ControllerParams) -> tuple[GaitScheduler, float]:

@@ -38,7 +38,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from fistool.config import Bounds, Fraction, NonNegative, Positive
+from fistool.config import Bounds, Fraction, NonNegative, Positive, check_bounds
 from fistool.control.gait import GaitContext
 from fistool.control.state import STANCE, SWING
 from fistool.errors import ParameterError
@@ -144,34 +144,13 @@ class UtilityParams:
     sagittal_feedback_gain: NonNegative = 1.0
 
     def __post_init__(self) -> None:
-        for name in ("lateral_step_in_frac", "lateral_step_out_frac"):
-            if not getattr(self, name) >= 0:
-                raise ParameterError(f"controller.utility.{name}", getattr(self, name), ">= 0")
-        for name in ("utility_threshold", "marginal_utility_threshold"):
-            v = getattr(self, name)
-            if not 0 <= v <= 1:
-                raise ParameterError(f"controller.utility.{name}", v, "a number in [0, 1]")
-        for name in ("touchdown_ratio", "touchdown_ratio_hind"):
-            v = getattr(self, name)
-            if v is not None and not v > 0:
-                raise ParameterError(f"controller.utility.{name}", v, "a ratio > 0")
-        for name in ("fis_nodes", "fis_nodes_3d"):
-            if not getattr(self, name) >= 5:
-                raise ParameterError(
-                    f"controller.utility.{name}", getattr(self, name), "an integer >= 5"
-                )
+        check_bounds(self, "controller.utility")
         if self.utility_dims not in (2, 3):
             raise ParameterError(
                 "controller.utility.utility_dims",
                 self.utility_dims,
                 "2 (areas of the sagittal FIS, the paper's) or 3 (volumes of the 3D FIS)",
             )
-        if self.sweep_limit_frac is not None and not self.sweep_limit_frac > 0:
-            raise ParameterError(
-                "controller.utility.sweep_limit_frac", self.sweep_limit_frac, "a fraction > 0"
-            )
-        if self.min_speed_mps <= 0:
-            raise ParameterError("controller.utility.min_speed_mps", self.min_speed_mps, "> 0")
 
 
 # Indices into the packed arrays the compiled tick shares with the scheduler object.

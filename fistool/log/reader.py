@@ -141,27 +141,28 @@ def read_log(path: str | Path, topics: tuple[str, ...] | None = None) -> LogData
         raise LogFormatError(str(p), f"cannot read ({err.strerror or err})") from err
 
 
+# The records fistool reads, by opcode (mcap's parsers; a message's needs its length).
+_PARSERS: dict[int, Any] = {
+    Opcode.CHUNK: Chunk.read,
+    Opcode.METADATA: Metadata.read,
+    Opcode.ATTACHMENT: Attachment.read,
+    Opcode.HEADER: Header.read,
+    Opcode.DATA_END: DataEnd.read,
+    Opcode.FOOTER: Footer.read,
+    Opcode.CHANNEL: Channel.read,
+}
+
+
 def _parse(op: int, body: bytes) -> Any:
-    """The record of opcode ``op`` whose content is exactly ``body`` (mcap's parsers)."""
+    """The record of opcode ``op`` whose content is exactly ``body``; None for a record fistool
+    does not read (indexes, statistics, schemas)."""
     stream = ReadDataStream(io.BytesIO(body))
-    if op == Opcode.CHUNK:
-        rec: Any = Chunk.read(stream)
-    elif op == Opcode.METADATA:
-        rec = Metadata.read(stream)
-    elif op == Opcode.ATTACHMENT:
-        rec = Attachment.read(stream)
-    elif op == Opcode.HEADER:
-        rec = Header.read(stream)
-    elif op == Opcode.DATA_END:
-        rec = DataEnd.read(stream)
-    elif op == Opcode.FOOTER:
-        rec = Footer.read(stream)
-    elif op == Opcode.CHANNEL:
-        rec = Channel.read(stream)
-    elif op == Opcode.MESSAGE:
+    if op == Opcode.MESSAGE:
         rec = Message.read(stream, len(body))
+    elif op in _PARSERS:
+        rec = _PARSERS[op](stream)
     else:
-        return None  # a record fistool does not read (indexes, statistics, schemas)
+        return None
     if stream.count != len(body):
         raise ValueError("record content does not fill its length")
     return rec

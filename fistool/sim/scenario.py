@@ -23,6 +23,7 @@ from fistool.config import (
     Positive,
     Seed,
     Speed,
+    check_bounds,
     from_dict,
     parse_toml,
     read_config_text,
@@ -36,8 +37,7 @@ from fistool.sim.mjcf import SimParams
 LEG_NAMES = ("LF", "RF", "LH", "RH")
 MAX_DURATION_S = 3600.0  # an hour of simulated time: 1.8 M ticks at 500 Hz, the log a few GB
 MAX_TICKS = 3.6e6  # control ticks of one run (an hour at 1 kHz)
-RATE_RANGE_HZ = (50.0, 20000.0)
-RateHz = Annotated[float, Bounds(*RATE_RANGE_HZ)]
+RateHz = Annotated[float, Bounds(50.0, 20000.0)]
 YawRate = Annotated[float, Bounds(-20.0, 20.0)]  # rad/s
 Height = Annotated[float, Bounds(0.0, 10.0)]  # m, top of a belt or board over the floor
 Friction = Annotated[float, Bounds(0.0, 10.0)]  # Coulomb coefficient (0: ice)
@@ -83,8 +83,7 @@ class Belt:
     def __post_init__(self) -> None:
         _check_range("world.belts.x_range_m", self.x_range_m)
         _check_range("world.belts.y_range_m", self.y_range_m)
-        if self.ramp_s < 0:
-            raise ScenarioError("", "world.belts.ramp_s", f"expected >= 0, got {self.ramp_s}")
+        check_bounds(self, "world.belts")
 
 
 @dataclass(frozen=True)
@@ -149,8 +148,7 @@ class Push:
     frame: str = "body"
 
     def __post_init__(self) -> None:
-        if self.duration_s <= 0:
-            raise ScenarioError("", "pushes.duration_s", f"expected > 0, got {self.duration_s}")
+        check_bounds(self, "pushes")
         if self.frame not in ("body", "world"):
             raise ScenarioError(
                 "", "pushes.frame", f"expected 'body' or 'world', got {self.frame!r}"
@@ -174,10 +172,7 @@ class Leash:
     start_s: NonNegative = 1.0
 
     def __post_init__(self) -> None:
-        if self.rest_length_m <= 0 or self.stiffness_Npm < 0 or self.damping_Nspm < 0:
-            raise ScenarioError(
-                "", "leash", "rest_length_m must be > 0, stiffness_Npm and damping_Nspm >= 0"
-            )
+        check_bounds(self, "leash")
 
 
 @dataclass(frozen=True)
@@ -192,10 +187,7 @@ class Injury:
             raise ScenarioError(
                 "", "injury.leg", f"unknown leg {self.leg!r}; legs: {', '.join(LEG_NAMES)}"
             )
-        if self.half_range_rad <= 0:
-            raise ScenarioError(
-                "", "injury.half_range_rad", f"expected > 0, got {self.half_range_rad}"
-            )
+        check_bounds(self, "injury")
 
 
 @dataclass(frozen=True)
@@ -216,13 +208,7 @@ class Rates:
     physics_hz: RateHz = 1000.0
 
     def __post_init__(self) -> None:
-        lo, hi = RATE_RANGE_HZ
-        for name in ("control_hz", "physics_hz"):
-            v = getattr(self, name)
-            if not lo <= v <= hi:
-                raise ScenarioError(
-                    "", f"rates.{name}", f"expected in [{lo:g}, {hi:g}] Hz, got {v!r}"
-                )
+        check_bounds(self, "rates")
         ratio = self.physics_hz / self.control_hz
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise ScenarioError(

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import pytest
 
 from fistool.errors import ScenarioError
@@ -190,3 +192,23 @@ def test_relative_urdf_paths_resolve_against_the_scenario_file(tmp_path, quad_ur
     path = _write(sub, f'robot = "../{quad_urdf.name}"\n')
     sc, _, _ = load_scenario(path)
     assert sc.robot == str(quad_urdf.resolve())
+
+
+def test_values_built_in_python_meet_the_same_declared_ranges():
+    from fistool.control.balance import BalanceGains
+    from fistool.control.controller import ControllerParams
+    from fistool.control.utility import UtilityParams
+    from fistool.errors import ParameterError
+    from fistool.sim.scenario import Push, Rates
+
+    cases = [
+        (lambda: UtilityParams(min_speed_mps=float("nan")), "controller.utility.min_speed_mps"),
+        (lambda: UtilityParams(marginal_utility_threshold=1.5), "in [0, 1]"),
+        (lambda: ControllerParams(early_contact_phase=5.0), "controller.early_contact_phase"),
+        (lambda: BalanceGains(friction_margin=0.0), "in (0, 1]"),
+        (lambda: Push(t_s=0.0, impulse_Ns=(1.0, 0.0, 0.0), duration_s=0.0), "pushes.duration_s"),
+        (lambda: Rates(physics_hz=1e8), "rates.physics_hz"),
+    ]
+    for make, match in cases:
+        with pytest.raises(ParameterError, match=re.escape(match)):
+            make()
