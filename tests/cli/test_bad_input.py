@@ -92,8 +92,13 @@ def _cases(tmp: Path) -> dict[str, list[str]]:
     }
 
 
+def _stat(p: Path) -> tuple[int, int] | None:
+    return (p.stat().st_mtime_ns, p.stat().st_size) if p.exists() else None
+
+
 def test_no_bad_input_reaches_a_traceback(tmp_path):
     cases = _cases(tmp_path)
+    beside_full = _stat(Path("/dev/full.npz"))  # what --out /dev/full used to write
     with ThreadPoolExecutor(2) as pool:
         results = dict(
             zip(cases, pool.map(lambda a: fistool(*a, cwd=tmp_path), cases.values()), strict=True)
@@ -107,7 +112,7 @@ def test_no_bad_input_reaches_a_traceback(tmp_path):
         or not r.stderr.startswith("error: ")
     }
     assert not bad, bad
-    assert not Path("/dev/full.npz").exists()
+    assert _stat(Path("/dev/full.npz")) == beside_full
     # Each names its input and, where there is one, the fix.
     assert "latin1.toml: not UTF-8 text" in results["non-UTF-8 scenario"].stderr
     assert results["--set a typo"].stderr.startswith("error: --set controler.kind=stand:")

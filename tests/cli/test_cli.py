@@ -113,3 +113,18 @@ def test_inspect_corrupted_table_file(tmp_path: Path, content: bytes) -> None:
     p.write_bytes(content)
     code, _, err = run("inspect", str(p))
     assert code == 2 and "corrupted or not a fistool table file" in err and err.count("\n") == 1
+
+
+def test_click_never_checks_paths_itself() -> None:
+    # Click's readable=True check answers an unreadable path with its usage box; the library
+    # names the file in one line instead (root reads anything, so this cannot be shown live).
+    import click
+
+    def params(cmd: click.Command) -> list[click.Parameter]:
+        if isinstance(cmd, click.Group):
+            return [p for c in cmd.commands.values() for p in params(c)]
+        return list(cmd.params)
+
+    paths = [p for p in params(main) if isinstance(p.type, click.Path)]
+    assert len(paths) >= 10
+    assert all(not p.type.readable and not p.type.exists for p in paths)
