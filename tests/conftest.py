@@ -27,6 +27,12 @@ settings.register_profile(
 def pytest_configure(config: pytest.Config) -> None:
     marks = config.getoption("markexpr", "") or ""
     settings.load_profile("fuzz" if "fuzz" in marks and "not fuzz" not in marks else "ci")
+    # FIS tables cached for this session only (subprocesses inherit it): tests neither read
+    # nor fill the user's cache, and each session starts cold.
+    import os
+    import tempfile
+
+    os.environ["FISTOOL_CACHE_DIR"] = tempfile.mkdtemp(prefix="fistool-test-cache-")
 
 
 def _inertial(mass: float) -> str:

@@ -90,7 +90,10 @@ def make_scheduler(robot: RobotModel, p: ControllerParams) -> tuple[GaitSchedule
     if p.kind == "stand":
         return StandScheduler(), p.stance_time_s or 0.3
     if p.kind == "utility":
-        from fistool.fis.tables import FISParams, FISTables, precompute
+        from fistool.fis.cache import cached_precompute
+        from fistool.fis.tables import FISParams, FISTables
+
+        how: list[str] = []
 
         def tables_for(nodes: int, dims: int) -> FISTables:
             params = FISParams(
@@ -99,12 +102,15 @@ def make_scheduler(robot: RobotModel, p: ControllerParams) -> tuple[GaitSchedule
                 sweep_limit_frac=p.utility.sweep_limit_frac,
                 dims=dims,
             )
-            return precompute(robot, params)
+            tables, note = cached_precompute(robot, params)
+            how.append(f"FIS tables ({dims}D, {nodes} nodes): {note}")
+            return tables
 
         u = p.utility
         tables = tables_for(u.fis_nodes, 2)
         tables_3d = tables_for(u.fis_nodes_3d, 3) if u.utility_dims == 3 else None
         sched = UtilityScheduler(robot, tables, p.utility, p.swing_time_s, tables_3d)
+        sched.notes = [*how, *sched.notes]
         return sched, p.stance_time_s or 0.3
     if p.kind == "baseline-trot":
         st = p.stance_time_s or 0.3

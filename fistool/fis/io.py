@@ -54,7 +54,8 @@ def _items(value: object, key: str) -> list[object]:
     return list(value) if isinstance(value, list) else []
 
 
-def _versions() -> dict[str, str]:
+def package_versions() -> dict[str, str]:
+    """Versions of the packages a table file is computed with (fistool, pin, cdd, numpy)."""
     out = {}
     for dist in ("fistool", "pin", "pycddlib-standalone", "numpy"):
         try:
@@ -97,7 +98,7 @@ def save_tables(tables: FISTables, path: str | Path) -> Path:
         "fingerprint": tables.fingerprint,
         "params": asdict(tables.params),
         "legs": list(tables.legs),
-        "packages": _versions(),
+        "packages": package_versions(),
         "created": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
         "seconds": tables.meta.get("seconds"),
     }

@@ -190,6 +190,12 @@ def test_the_runs_notes_reach_the_report(tmp_path: Path) -> None:
     run_and_log("speed-ramp-mu80", ["duration_s=0.2"], robot="go1", out=log)
     code, text, err = run("analyze", "log", str(log), "--out", str(tmp_path / "r"), "--no-figures")
     assert code == 0, err
-    notes = json.loads((tmp_path / "r" / "summary.json").read_text())["notes"]
+    all_notes = json.loads((tmp_path / "r" / "summary.json").read_text())["notes"]
+    tables = [n for n in all_notes if n.startswith("FIS tables")]  # built or loaded, 2D and 3D
+    notes = [n for n in all_notes if not n.startswith("FIS tables")]
+    assert [n.split(":")[0] for n in tables] == [
+        "FIS tables (2D, 30 nodes)",
+        "FIS tables (3D, 16 nodes)",
+    ]
     assert len(notes) == 1 and "three-leg U* band (0.52-0.70 at U = 0.15, 3D volumes" in notes[0]
     assert "note       controller.utility.marginal_utility_threshold 0.8" in text
