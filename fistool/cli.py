@@ -165,6 +165,7 @@ def run() -> None:
 @click.argument("name_or_file", required=False)
 @click.option("--list", "list_", is_flag=True, help="List the shipped scenarios and exit.")
 @click.option("--robot", default=None, help="Robot (bundled name or URDF), overriding the file.")
+@click.option("--override", "override_path", type=PATH, default=None, help="Robot override TOML.")
 @click.option(
     "--controller",
     default=None,
@@ -180,6 +181,7 @@ def run_scenario_cmd(
     name_or_file: str | None,
     list_: bool,
     robot: str | None,
+    override_path: str | None,
     controller: str | None,
     sets: tuple[str, ...],
     seed: int | None,
@@ -228,6 +230,7 @@ def run_scenario_cmd(
             robot=robot,
             controller=controller,
             seed=seed,
+            robot_override=override_path,
             out=out,
             progress=progress,
             viewer=viewer,
@@ -283,9 +286,12 @@ def analyze_logs_cmd(logs: tuple[str, ...], out: str) -> None:
 @click.argument("suite")
 @click.option("--out", type=PATH, default=None, help="Report folder [reports/SUITE].")
 @click.option(
+    "--override", "override_path", type=PATH, default=None, help="Robot override TOML (every run)."
+)
+@click.option(
     "--jobs", type=click.IntRange(1, 1024), default=None, help="Parallel runs [number of cores]."
 )
-def report(suite: str, out: str | None, jobs: int | None) -> None:
+def report(suite: str, out: str | None, override_path: str | None, jobs: int | None) -> None:
     """Run SUITE (a suite name or TOML file), analyse every run, check its expectations.
 
     Exits with code 1 when any expectation fails (2 for bad input).
@@ -295,7 +301,7 @@ def report(suite: str, out: str | None, jobs: int | None) -> None:
     def progress(k: int, n: int, name: str, ok: bool) -> None:
         click.echo(f"[{k}/{n}] {name}: {'done' if ok else 'error'}", err=True)
 
-    res = run_suite(suite, out, jobs, progress)
+    res = run_suite(suite, out, jobs, progress, robot_override=override_path)
     click.echo(format_suite(res))
     if res.interrupted:
         sys.exit(130)

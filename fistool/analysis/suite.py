@@ -29,7 +29,7 @@ import signal
 import time
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -57,6 +57,7 @@ class SuiteRun:
     name: str
     scenario: str
     robot: str | None = None
+    robot_override: str | None = None
     controller: str | None = None
     seed: Seed | None = None
     set: tuple[str, ...] = ()
@@ -65,8 +66,12 @@ class SuiteRun:
 
 @dataclass(frozen=True)
 class Suite:
+    """A suite file: its runs, and a robot override for every run that names none itself
+    (``robot_override`` paths are relative to the suite file)."""
+
     suite: str
     description: str = ""
+    robot_override: str | None = None
     runs: tuple[SuiteRun, ...] = ()
 
 
@@ -118,8 +123,15 @@ def find_suite(name_or_file: str) -> Path:
     return found
 
 
-def load_suite(name_or_file: str) -> tuple[Suite, dict[str, list[Expectation]]]:
-    """Read and validate a suite, expectations included (before anything runs)."""
+def load_suite(
+    name_or_file: str, robot_override: str | Path | None = None
+) -> tuple[Suite, dict[str, list[Expectation]]]:
+    """Read and validate a suite, expectations included (before anything runs).
+
+    ``robot_override`` (``--override``, relative to the current folder) applies to every run;
+    otherwise a run's own ``robot_override``, else the suite's (relative to the suite file).
+    The suite returned holds each run's override as an absolute path.
+    """
     path = find_suite(name_or_file)
     file = str(path)
     data = read_toml(path, "suite file")
@@ -147,17 +159,45 @@ def load_suite(name_or_file: str) -> tuple[Suite, dict[str, list[Expectation]]]:
         r.name: [parse_expectation(e, file, f"runs.{i}.expect") for e in r.expect]
         for i, r in enumerate(suite.runs)
     }
-    # Scenario files and overrides are checked here too, so a typo fails before any run.
+    cli = str(Path(robot_override).resolve()) if robot_override is not None else None
+    suite = replace(
+        suite,
+        runs=tuple(
+            replace(
+                r, robot_override=cli or _beside(path, r.robot_override or suite.robot_override)
+            )
+            for r in suite.runs
+        ),
+    )
+    # Scenario files, overrides and robots are checked here too, so a typo fails before any run.
+    from fistool.sim.runner import prepare_robot
     from fistool.sim.scenario import load_scenario
 
+    robots: set[tuple[str, str, object]] = set()
     for i, r in enumerate(suite.runs):
         try:
-            load_scenario(
-                r.scenario, list(r.set), robot=r.robot, controller=r.controller, seed=r.seed
+            sc, _, _ = load_scenario(
+                r.scenario,
+                list(r.set),
+                robot=r.robot,
+                controller=r.controller,
+                seed=r.seed,
+                robot_override=r.robot_override,
             )
-        except ScenarioError as err:
+            if (sc.robot, sc.robot_override, sc.injury) not in robots:
+                robots.add((sc.robot, sc.robot_override, sc.injury))
+                prepare_robot(sc)
+        except FistoolError as err:
             raise ScenarioError(file, f"runs.{i} ({r.name})", str(err)) from err
     return suite, exps
+
+
+def _beside(path: Path, ref: str | None) -> str | None:
+    """``ref`` (a path in the suite file) relative to the suite file's folder."""
+    if not ref:
+        return None
+    p = Path(ref)
+    return str(p if p.is_absolute() else (path.parent / p).resolve())
 
 
 _STOP: Any = None  # in a worker: the suite's stop event (set when the suite is interrupted)
@@ -197,6 +237,7 @@ def _run_one(run: SuiteRun, out_dir: str) -> dict[str, Any]:
             robot=run.robot,
             controller=run.controller,
             seed=run.seed,
+            robot_override=run.robot_override,
             out=log,
         )
         if lr.summary.interrupted:
@@ -232,13 +273,14 @@ def run_suite(
     out_dir: str | Path | None = None,
     jobs: int | None = None,
     progress: Callable[[int, int, str, bool], None] | None = None,
+    robot_override: str | Path | None = None,
 ) -> SuiteResult:
     """Run every entry of a suite (in ``jobs`` processes), check expectations, write the report.
 
     Ctrl-C stops the suite: runs in progress end between ticks and keep their logs, runs not
     started are not started, and the report is written with what finished, marked interrupted.
     """
-    suite, exps = load_suite(name_or_file)
+    suite, exps = load_suite(name_or_file, robot_override)
     out = Path(out_dir) if out_dir is not None else Path("reports") / suite.suite
     make_folder(out / "runs")
     jobs = max(1, jobs or os.cpu_count() or 1)

@@ -70,6 +70,7 @@ def run_and_log(
     robot: str | None = None,
     controller: str | None = None,
     seed: int | None = None,
+    robot_override: str | Path | None = None,
     out: str | Path | None = None,
     progress: Callable[[float, float], None] | None = None,
     viewer: bool = False,
@@ -81,7 +82,12 @@ def run_and_log(
     first step. ``progress(t, duration)`` is called about every 0.1 simulated s.
     """
     sc, text, resolved = load_scenario(
-        name_or_file, sets, robot=robot, controller=controller, seed=seed
+        name_or_file,
+        sets,
+        robot=robot,
+        controller=controller,
+        seed=seed,
+        robot_override=robot_override,
     )
     path = check_log_path(out if out is not None else default_log_path(sc))
     run = ScenarioRun(sc)
@@ -93,6 +99,7 @@ def run_and_log(
         "robot": run.robot.name,
         "robot_source": run.robot.source,
         "robot_fingerprint": run.robot.fingerprint,
+        "robot_override_text": Path(sc.robot_override).read_text() if sc.robot_override else "",
         "legs": list(run.robot.leg_names),
         "joints": run.rs.joint_names,
         "mass_kg": run.robot.mass_kg,

@@ -350,7 +350,8 @@ def load_robot(
         raise RobotModelError(
             src,
             f"joint(s) {', '.join(sorted(missing))} have no or zero effort limit; give them in an "
-            "override file ([torque_limits_Nm] JOINT = 20.0) passed with --override",
+            "override file ([torque_limits_Nm] JOINT = 20.0) passed with --override (precompute, "
+            "run scenario, report) or named by robot_override in a scenario or suite file",
         )
 
     data = model.createData()

@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 from fistool.control.controller import Controller
 from fistool.control.state import Command, RobotState
 from fistool.robot.model import RobotModel, load_robot, restrict_leg_motion
+from fistool.robot.override import load_override
 from fistool.sim.disturbance import LeashModel, PushSchedule
 from fistool.sim.mjcf import compile_spec, pin_to_qpos, robot_spec, sim_index
 from fistool.sim.scenario import CommandSegment, Scenario
@@ -115,7 +116,8 @@ def command_at(segments: tuple[CommandSegment, ...], t: float, ramp_s: float) ->
 
 def prepare_robot(sc: Scenario) -> RobotModel:
     """The scenario's robot, with its injury applied (simulator and FIS alike)."""
-    robot = load_robot(sc.robot)
+    override = load_override(sc.robot_override) if sc.robot_override else None
+    robot = load_robot(sc.robot, override=override)
     if sc.injury is not None:
         robot = restrict_leg_motion(robot, sc.injury.leg, sc.injury.half_range_rad)
     return robot

@@ -235,6 +235,8 @@ class Scenario:
         name: short name (the file stem by default).
         description: one line for ``--list``.
         robot: bundled robot name or URDF path (relative to the scenario file).
+        robot_override: a robot override TOML (feet, hip height, mu, torque and joint limits;
+            :mod:`fistool.robot.override`), relative to the scenario file; "" for none.
         duration_s: simulated time.
         seed: seeds the sensor noise (the physics is deterministic).
         command: velocity schedule; changes are ramped over ``command_ramp_s``.
@@ -243,6 +245,7 @@ class Scenario:
     name: str = ""
     description: str = ""
     robot: str = "go1"
+    robot_override: str = ""
     duration_s: Annotated[float, Bounds(0.0, MAX_DURATION_S, low_open=True)] = 10.0
     seed: Seed = 0
     rates: Rates = field(default_factory=Rates)
@@ -358,6 +361,7 @@ def load_scenario(
     robot: str | None = None,
     controller: str | None = None,
     seed: int | None = None,
+    robot_override: str | Path | None = None,
 ) -> tuple[Scenario, str, dict[str, Any]]:
     """Read, override and validate a scenario.
 
@@ -366,6 +370,7 @@ def load_scenario(
         sets: ``key=value`` overrides; dotted keys reach nested tables
             (``controller.swing_time_s=0.3``).
         robot, controller, seed: shortcuts for the same overrides.
+        robot_override: a robot override file (``--override``), relative to the current folder.
 
     Returns:
         The scenario, its file text, and the resolved table (after overrides).
@@ -394,6 +399,9 @@ def load_scenario(
     if robot is not None:
         data["robot"] = robot
         given.append(("robot", f"--robot {robot}"))
+    if robot_override is not None:
+        data["robot_override"] = str(Path(robot_override).resolve())
+        given.append(("robot_override", f"--override {robot_override}"))
     if controller is not None:
         if controller not in CONTROLLERS:
             raise ScenarioError(
@@ -413,7 +421,25 @@ def load_scenario(
     robot_ref = Path(sc.robot)
     if robot_ref.suffix.lower() in (".urdf", ".xml") and not robot_ref.is_absolute():
         sc = replace(sc, robot=str((path.parent / robot_ref).resolve()))
+    if sc.robot_override:
+        # From the file: relative to it; from the command line: to the current folder.
+        ov = Path(sc.robot_override)
+        from_cli = any(key == "robot_override" for key, _ in given)
+        ov = ov.resolve() if from_cli else (path.parent / ov).resolve()
+        check_override_file(ov, _blame(ScenarioError(file, "robot_override", ""), file, given))
+        sc = replace(sc, robot_override=str(ov))
     return sc, text, data
+
+
+def check_override_file(path: Path, source: str) -> None:
+    """Fail now, naming ``source``, if ``path`` is not a valid robot override file."""
+    from fistool.errors import RobotModelError
+    from fistool.robot.override import load_override
+
+    try:
+        load_override(path)
+    except RobotModelError as err:
+        raise ScenarioError(source, "robot_override", str(err)) from err
 
 
 def _blame(err: ScenarioError, file: str, given: list[tuple[str, str]]) -> str:
