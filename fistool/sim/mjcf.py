@@ -86,6 +86,23 @@ def _quat(R: FloatArray) -> FloatArray:
     return q
 
 
+def collision_notes(dropped: tuple[str, ...]) -> list[str]:
+    """The run's notes on collision shapes not used as the URDF gives them: one note for all
+    absent mesh files (a robot description without its meshes has dozens), one per other."""
+    missing = [d for d in dropped if d.endswith(" not found")]
+    notes = [f"collision shape: {d}" for d in dropped if not d.endswith(" not found")]
+    if missing:
+        links = sorted({d.split(":", 1)[0] for d in missing})
+        shown = ", ".join(links[:6]) + (f" and {len(links) - 6} more" if len(links) > 6 else "")
+        notes.insert(
+            0,
+            f"{len(missing)} collision mesh file(s) not found, so links {shown} cannot touch "
+            "the ground (only the base height then tells a fall); put the meshes where the URDF's paths "
+            "point, or give those links primitive <collision> shapes",
+        )
+    return notes
+
+
 def valid_inertia(I: FloatArray) -> tuple[FloatArray, bool]:
     """``(3, 3)`` inertia made acceptable to MuJoCo, and whether it had to change.
 
@@ -126,7 +143,7 @@ def robot_spec(
     spec.option.impratio = params.impratio
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     spec.option.iterations = params.solver_iterations
-    notes = [f"dropped collision shape: {d}" for d in col.dropped]
+    notes = collision_notes(col.dropped)
 
     leg_of_joint = {}
     limits = {}

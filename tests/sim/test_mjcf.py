@@ -10,6 +10,7 @@ import pytest
 from fistool.robot import bundled_names, load_robot
 from fistool.sim.mjcf import (
     actuated_q_indices,
+    collision_notes,
     compile_spec,
     pin_to_qpos,
     robot_spec,
@@ -103,3 +104,27 @@ def test_collada_meshes_become_boxes_not_silence():
     assert trunk and trunk[0].kind == "box"
     assert 0.5 < trunk[0].size[0] < 2.0  # metres, not the file's millimetres
     assert any("bounding box" in n for n in rs.notes)
+
+
+def test_absent_meshes_are_one_note_naming_the_links(tmp_path):
+    from tests.conftest import QUAD, make_urdf
+
+    text = make_urdf(QUAD, abduction=True)
+    for p, _, _ in QUAD:  # every calf and thigh with a mesh nobody shipped
+        for part in ("calf", "thigh"):
+            text = text.replace(
+                f'<link name="{p}_{part}">',
+                f'<link name="{p}_{part}"><collision><geometry><mesh filename="package://nowhere/{p}_{part}.stl"/></geometry></collision>',
+            )
+    urdf = tmp_path / "q.urdf"
+    urdf.write_text(text)
+    notes = robot_spec(load_robot(urdf)).notes
+    mesh_notes = [n for n in notes if "mesh" in n]
+    assert len(mesh_notes) == 1
+    assert mesh_notes[0].startswith(
+        "8 collision mesh file(s) not found, so links FL_calf, FL_thigh"
+    )
+    assert "and 2 more" in mesh_notes[0]
+    assert collision_notes(("base: unsupported geometry <capsule>",)) == [
+        "collision shape: base: unsupported geometry <capsule>"
+    ]
