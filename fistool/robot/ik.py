@@ -19,6 +19,9 @@ _MAX_STEP_RAD = 0.4
 _DAMPING_EYE = _DAMPING * np.eye(3)
 
 
+SEED_BEND_RAD = 0.5  # how far a seed bends one joint out of a singular (straight) start
+
+
 def _solve3(A: FloatArray, b: FloatArray) -> FloatArray:
     """Solve a 3x3 system by Cramer's rule on Python floats (numpy's per-call overhead dominates)."""
     (a, b_, c), (d, e, f), (g, h, i) = A.tolist()
@@ -72,8 +75,32 @@ class LegIK:
     def solve(self, target: FloatArray, q0: FloatArray, iters: int = 60) -> tuple[FloatArray, bool]:
         """Joint angles putting the foot at ``target`` (``(3,)`` relative to the hip, m).
 
-        Returns the solution and whether it is within ``IK_TOL_M`` of the target.
+        Returns the solution and whether it is within ``IK_TOL_M`` of the target. From a
+        singular start (a straight leg: the neutral posture of a URDF whose knee range holds
+        0, e.g. a continuous joint) no step can shorten the leg, so the solve is tried again
+        from that start with one joint bent by :data:`SEED_BEND_RAD`, each joint and sign in
+        turn, last joint and negative first; the first that reaches the target wins.
         """
+        q, ok = self._solve(target, q0, iters)
+        if ok or not self._singular(
+            np.clip(np.asarray(q0, dtype=float), self.leg.q_lower, self.leg.q_upper)
+        ):
+            return q, ok
+        n = len(self.qi)
+        for k in reversed(range(n)):
+            for sign in (-1.0, 1.0):
+                seed = np.array(q0, dtype=float)
+                seed[k] += sign * SEED_BEND_RAD
+                qs, oks = self._solve(target, seed, iters)
+                if oks:
+                    return qs, True
+        return q, ok
+
+    def _singular(self, q_leg: FloatArray) -> bool:
+        s = np.linalg.svd(self.jacobian(q_leg), compute_uv=False)
+        return bool(s[-1] < 1e-6 * max(s[0], 1e-12))
+
+    def _solve(self, target: FloatArray, q0: FloatArray, iters: int) -> tuple[FloatArray, bool]:
         leg = self.leg
         q = np.clip(np.asarray(q0, dtype=float), leg.q_lower, leg.q_upper)
         best = np.inf
@@ -156,15 +183,30 @@ def reachable_x_range(
 
 
 def max_hip_height(model: pin.Model, leg: Leg, resolution_m: float = 1e-3) -> float:
-    """Largest hip height at which the foot can stand straight under the hip, m (bisection)."""
+    """Largest hip height at which the foot can stand straight under the hip, m (bisection).
+
+    The bisection starts from height 0; where low heights cannot be reached (a knee that
+    cannot fold far enough, so half the reach already fails) it starts again from the height
+    the starting posture stands at, which the leg reaches by definition.
+    """
     ik = LegIK(model, leg)
-    lo, hi = 0.0, leg_reach(model, leg)
-    q = leg.q_standing
-    while hi - lo > resolution_m:
-        mid = 0.5 * (lo + hi)
-        qm, ok = ik.solve(np.array([0.0, leg.foot_offset_y, -mid]), q)
-        if ok:
-            lo, q = mid, qm
-        else:
-            hi = mid
-    return lo
+    reach = leg_reach(model, leg)
+
+    def bisect(lo: float, q: FloatArray) -> float:
+        hi = reach
+        while hi - lo > resolution_m:
+            mid = 0.5 * (lo + hi)
+            qm, ok = ik.solve(np.array([0.0, leg.foot_offset_y, -mid]), q)
+            if ok:
+                lo, q = mid, qm
+            else:
+                hi = mid
+        return lo
+
+    best = bisect(0.0, leg.q_standing)
+    if best == 0.0:
+        q0 = np.clip(leg.q_standing, leg.q_lower, leg.q_upper)
+        depth = float(-ik.foot_rel_hip(q0)[2])
+        if 0.0 < depth < reach:
+            best = bisect(depth, q0)
+    return best

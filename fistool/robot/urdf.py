@@ -127,21 +127,34 @@ def joints_without_effort(text: str) -> list[str]:
     return missing
 
 
-def with_default_limits(text: str) -> str:
-    """URDF text where every actuated joint has a ``<limit>`` with an effort (0 where missing).
+CONTINUOUS_RANGE_RAD = math.pi  # a continuous joint turns through [-pi, pi] about its zero
 
-    Lets Pinocchio parse the file; fistool then refuses zero efforts unless an override gives them.
+
+def with_default_limits(text: str) -> str:
+    """URDF text where every actuated joint has a ``<limit>`` with an effort (0 where missing),
+    and continuous joints are revolute over one turn, ``[-pi, pi]``.
+
+    Lets Pinocchio parse the file; fistool then refuses zero efforts unless an override gives
+    them. Pinocchio stores a continuous joint as (cos, sin), two configuration entries for one
+    velocity, where every leg computation (IK, sweeps, the simulator's hinge) takes one angle;
+    one turn each way is all a leg joint can use, and an override's ``[joint_limits_rad]``
+    bounds it tighter.
     """
     root = ET.fromstring(text)
     for j in root.iter("joint"):
         if j.get("type") not in ACTUATED:
             continue
         lim = j.find("limit")
+        if j.get("type") == "continuous":
+            j.set("type", "revolute")
+            if lim is None:
+                lim = ET.SubElement(j, "limit", {"velocity": "0"})
+            lim.set("lower", repr(-CONTINUOUS_RANGE_RAD))
+            lim.set("upper", repr(CONTINUOUS_RANGE_RAD))
         if lim is None:
             lim = ET.SubElement(j, "limit", {"velocity": "0"})
-            if j.get("type") != "continuous":
-                lim.set("lower", "-3.14159")
-                lim.set("upper", "3.14159")
+            lim.set("lower", "-3.14159")
+            lim.set("upper", "3.14159")
         if lim.get("effort") is None:
             lim.set("effort", "0")
         if lim.get("velocity") is None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from types import MappingProxyType
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -168,3 +170,34 @@ def test_bad_override_files(tmp_path) -> None:  # type: ignore[no-untyped-def]
         p.write_text(text)
         with pytest.raises(RobotModelError, match=match):
             load_override(p)
+
+
+def _continuous(text: str) -> str:
+    """The same robot with every leg joint declared continuous (no lower/upper), as many
+    vendor URDFs do."""
+    import re
+
+    text = text.replace('type="revolute"', 'type="continuous"')
+    return re.sub(r'lower="[^"]*" upper="[^"]*" ', "", text)
+
+
+def test_continuous_joints_are_revolute_over_one_turn(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    import math
+
+    from fistool import RobotOverride
+    from tests.conftest import QUAD, make_urdf
+
+    rev = tmp_path / "rev.urdf"
+    rev.write_text(make_urdf(QUAD, abduction=True))
+    cont = tmp_path / "cont.urdf"
+    cont.write_text(_continuous(rev.read_text()))
+    a, b = load_robot(rev), load_robot(cont)
+    assert b.model.nq == a.model.nq  # one angle per joint, not (cos, sin)
+    for leg in b.legs:
+        assert np.allclose(leg.q_lower, -math.pi) and np.allclose(leg.q_upper, math.pi)
+    assert b.hip_height_m == pytest.approx(a.hip_height_m, abs=1e-3)
+    # An override bounds a continuous joint like any other.
+    c = load_robot(
+        cont, override=RobotOverride(joint_limits_rad=MappingProxyType({"FL_kfe": (-2.0, -0.2)}))
+    )
+    assert tuple(c.leg("LF").q_lower)[2] == -2.0 and tuple(c.leg("LF").q_upper)[2] == -0.2

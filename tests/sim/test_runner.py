@@ -199,3 +199,19 @@ def test_gait_emerges_from_the_marginal_utility_threshold_and_speed(tmp_path, th
     assert slow["walking_speed_mps"] == pytest.approx(0.3)
     assert fast["gait"] == "trot" and fast["beats"] == 2
     assert slow["gait"] == gait_slow and slow["strides"] >= 8
+
+
+def test_a_robot_with_continuous_leg_joints_trots(tmp_path):
+    # Pinocchio stores continuous joints as (cos, sin); fistool takes them as one angle over
+    # one turn, so such a URDF walks unedited (it gave "hip height 0.0 m" before).
+    import re
+
+    from tests.conftest import QUAD, make_urdf
+
+    text = make_urdf(QUAD, abduction=True).replace('type="revolute"', 'type="continuous"')
+    urdf = tmp_path / "cont.urdf"
+    urdf.write_text(re.sub(r'lower="[^"]*" upper="[^"]*" ', "", text))
+    summary, sink = _run("trot", ["duration_s=4"], robot=str(urdf))
+    v = _series(sink, lambda r: r["base"]["v_over_surface"])
+    assert not summary.fell and min(summary.steps.values()) >= 5
+    assert np.mean(v[len(v) // 2 :]) == pytest.approx(0.5, rel=0.25)
