@@ -16,6 +16,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
+from fistool.robot.macros import find_package, package_roots
 from fistool.robot.model import RobotModel
 
 FloatArray = NDArray[np.float64]
@@ -73,7 +74,7 @@ def _floats(s: str | None, n: int, default: float = 0.0) -> list[float]:
 
 
 def _search_roots(urdf: Path) -> list[Path]:
-    roots = list(urdf.resolve().parents)
+    roots = package_roots(urdf)
     try:
         from fistool.robot.registry import robots_dir
 
@@ -92,6 +93,9 @@ def resolve_mesh(filename: str, urdf: Path) -> Path | None:
     if filename.startswith("package://"):
         rest = filename[len("package://") :]
         pkg, _, sub = rest.partition("/")
+        found = find_package(pkg, urdf)
+        if found is not None and (found / sub).exists():
+            return found / sub
         for root in _search_roots(urdf):
             for cand in (root / pkg / sub, root / sub):
                 if cand.exists():
@@ -112,7 +116,7 @@ def robot_collisions(robot: RobotModel) -> RobotCollisions:
     """
     model = robot.model
     urdf = Path(robot.source)
-    root = ET.fromstring(urdf.read_text())
+    root = ET.fromstring(robot.urdf_text or urdf.read_text())
     foot_links = {}
     for leg in robot.legs:
         f = model.frames[model.getFrameId(leg.foot_frame)]

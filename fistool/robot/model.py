@@ -87,6 +87,7 @@ class RobotModel:
         mu: friction coefficient used by default.
         q_standing: ``(nq,)`` standing configuration at the nominal hip height.
         fingerprint: hash of the URDF text and the override, stored with table files.
+        urdf_text: the URDF the model was built from (a xacro file's expansion).
     """
 
     name: str
@@ -98,6 +99,7 @@ class RobotModel:
     mu: float
     q_standing: FloatArray = field(repr=False)
     fingerprint: str
+    urdf_text: str = field(default="", repr=False)
 
     def leg(self, name: str) -> Leg:
         """The leg called ``name``."""
@@ -119,12 +121,14 @@ def _resolve(name_or_path: str | Path) -> tuple[str, Path, Path | None, RobotOve
         urdf, srdf = bundled_paths(s)
         return s, urdf, srdf, bundled_override(s)
     p = Path(s)
-    if p.suffix.lower() not in (".urdf", ".xml") and not p.exists():
+    if p.suffix.lower() not in (".urdf", ".xml", ".xacro") and not p.exists():
         raise RobotModelError(
             s, f"unknown robot; bundled: {', '.join(bundled_names())}, or give a path to a URDF"
         )
-    srdf = next((c for c in (p.with_suffix(".srdf"),) if c.exists()), None)
-    return p.stem, p, srdf, RobotOverride()
+    stem = p.name[: -len(".xacro")] if p.name.lower().endswith(".xacro") else p.name
+    stem = stem[: -len(".urdf")] if stem.lower().endswith(".urdf") else Path(stem).stem
+    srdf = next((c for c in (p.parent / f"{stem}.srdf",) if c.exists()), None)
+    return stem, p, srdf, RobotOverride()
 
 
 def _srdf_feet(srdf: Path | None, model: pin.Model) -> list[str]:
@@ -425,6 +429,7 @@ def load_robot(
         mu=float(ov.mu if ov.mu is not None else DEFAULT_MU),
         q_standing=_readonly(q_stand),
         fingerprint=fp[:16],
+        urdf_text=text,
     )
 
 

@@ -14,13 +14,14 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from fistool.errors import RobotModelError
+from fistool.robot.macros import expand_xacro, is_xacro
 
 ACTUATED = {"revolute", "continuous", "prismatic"}
 MAX_URDF_BYTES = 64 << 20  # the largest vendor URDFs are a few MB (meshes live in other files)
 
 
 def read_urdf(path: Path) -> str:
-    """Text of a URDF file, with a clear error when it is not one."""
+    """Text of a URDF file (a ``.xacro`` file expanded), with a clear error when it is not one."""
     if not path.exists():
         raise RobotModelError(str(path), "no such file; give a bundled robot name or a URDF path")
     if path.is_dir():
@@ -42,6 +43,8 @@ def read_urdf(path: Path) -> str:
         raise RobotModelError(
             str(path), f"not UTF-8 text (bad byte at offset {err.start}); save it as UTF-8"
         ) from err
+    if is_xacro(path):
+        text = expand_xacro(path)
     if "<!ENTITY" in text:
         # URDF parsers (urdfdom) do not expand entities, and an entity "bomb" would make a
         # small file expand to gigabytes here: refuse DTD entities outright.

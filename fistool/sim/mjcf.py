@@ -86,6 +86,28 @@ def _quat(R: FloatArray) -> FloatArray:
     return q
 
 
+def ascii_stl_vertices(path: str | None) -> FloatArray | None:
+    """``(3 n, 3)`` triangle vertices of an ASCII STL file, or None for a binary one (or any
+    other format), which MuJoCo reads itself."""
+    if path is None or not path.lower().endswith(".stl"):
+        return None
+    with open(path, "rb") as f:
+        head = f.read(84)
+        size = f.seek(0, 2)
+    n = int.from_bytes(head[80:84], "little") if len(head) == 84 else -1
+    if not head.lstrip().startswith(b"solid") or size == 84 + 50 * n:
+        return None  # binary (whose 80-byte header may well begin with "solid")
+    with open(path, encoding="ascii", errors="replace") as f:
+        verts = [ln.split()[1:4] for ln in f if ln.lstrip().startswith("vertex")]
+    try:
+        v = np.array(verts, dtype=float)
+    except ValueError as err:
+        raise SimulationError(f"{path}: an ASCII STL whose vertices are not numbers") from err
+    if v.ndim != 2 or len(v) < 3 or len(v) % 3 or not np.isfinite(v).all():
+        raise SimulationError(f"{path}: an ASCII STL without whole, finite triangles")
+    return v
+
+
 def collision_notes(dropped: tuple[str, ...]) -> list[str]:
     """The run's notes on collision shapes not used as the URDF gives them: one note for all
     absent mesh files (a robot description without its meshes has dozens), one per other."""
@@ -225,7 +247,16 @@ def robot_spec(
             g = body.add_geom(type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[s.size[0], 0, 0], **kw)
         else:
             mesh_name = f"mesh{k}"
-            spec.add_mesh(name=mesh_name, file=s.mesh_file, scale=np.array(s.size))
+            ascii_stl = ascii_stl_vertices(s.mesh_file)
+            if ascii_stl is None:
+                spec.add_mesh(name=mesh_name, file=s.mesh_file, scale=np.array(s.size))
+            else:  # MuJoCo reads binary STL only: hand it the triangles
+                spec.add_mesh(
+                    name=mesh_name,
+                    uservert=ascii_stl.ravel(),
+                    userface=np.arange(len(ascii_stl), dtype=np.int32),
+                    scale=np.array(s.size),
+                )
             g = body.add_geom(type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh_name, **kw)
         g.mass = 0.0  # inertia comes from Pinocchio, not from geoms
         g.density = 0.0

@@ -419,7 +419,7 @@ def load_scenario(
     except ScenarioError as err:
         raise ScenarioError(_blame(err, file, given), err.key, err.expected) from err
     robot_ref = Path(sc.robot)
-    if robot_ref.suffix.lower() in (".urdf", ".xml") and not robot_ref.is_absolute():
+    if robot_ref.suffix.lower() in (".urdf", ".xml", ".xacro") and not robot_ref.is_absolute():
         sc = replace(sc, robot=str((path.parent / robot_ref).resolve()))
     if sc.robot_override:
         # From the file: relative to it; from the command line: to the current folder.
