@@ -10,6 +10,7 @@ from fistool.fis.summary import format_summary
 from fistool.fis.tables import MAX_MIXED_3D, FISParams, FISTables, precompute
 from fistool.fis.threshold import format_band, marginal_utility_band
 from fistool.robot import load_override, load_robot
+from fistool.robot.model import split_feet
 
 
 @dataclass(frozen=True)
@@ -48,7 +49,7 @@ def run_precompute(
         sweep_limit_frac=sweep_limit_frac,
     )
     override = load_override(override_path) if override_path else None
-    foot_list = tuple(f.strip() for f in feet.split(",") if f.strip()) if feet else None
+    foot_list = split_feet(feet, "--feet") if feet else None
     model = load_robot(robot, feet=foot_list, override=override, hip_height_m=hip_height_m)
     path = check_writable(Path(out) if out else Path("reports") / model.name / "fis.npz")
     tables = precompute(model, params)

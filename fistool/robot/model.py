@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import re
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -134,7 +135,6 @@ def _resolve(name_or_path: str | Path) -> tuple[str, Path, Path | None, RobotOve
 def _srdf_feet(srdf: Path | None, model: pin.Model) -> list[str]:
     if srdf is None:
         return []
-    import xml.etree.ElementTree as ET
 
     try:
         root = ET.parse(srdf).getroot()
@@ -147,6 +147,93 @@ def _srdf_feet(srdf: Path | None, model: pin.Model) -> list[str]:
             link
         ):
             feet.append(link)
+    return feet
+
+
+_FOOT_SPEC = re.compile(r"\s*([^,:\s]+)\s*(?::\s*([^,]+),\s*([^,]+),\s*([^,]+))?\s*(?:,|$)")
+
+
+def split_feet(text: str, source: str) -> tuple[str, ...]:
+    """``"A,B:0,0,-0.02,C"`` as ``("A", "B:0,0,-0.02", "C")``: a foot is a frame or a link,
+    optionally with an offset ``x,y,z`` in that link's frame, m."""
+    out, pos = [], 0
+    for m in _FOOT_SPEC.finditer(text):
+        if m.start() != pos or not m.group(0).strip():
+            break
+        pos = m.end()
+        xyz = ",".join(g.strip() for g in m.groups()[1:]) if m.group(2) else ""
+        out.append(m.group(1) + (f":{xyz}" if xyz else ""))
+    if pos != len(text) or not out:
+        raise RobotModelError(
+            source, f"feet {text!r}: expected FRAME or LINK:x,y,z, comma separated"
+        )
+    return tuple(out)
+
+
+def _foot_frame(model: pin.Model, spec: str, src: str) -> str:
+    """The frame name for a foot given as ``FRAME`` or ``LINK[:x,y,z]``, adding an operational
+    frame to ``model`` for a link with an offset (or a link that is only a body)."""
+    name, _, offset = spec.partition(":")
+    if not offset and model.existFrame(name):
+        return name
+    if not model.existFrame(name, pin.FrameType.BODY):
+        raise RobotModelError(src, f"foot frame {name!r} is not in the model")
+    try:
+        xyz = np.array([float(v) for v in offset.split(",")]) if offset else np.zeros(3)
+    except ValueError:
+        xyz = np.full(3, np.nan)
+    if xyz.shape != (3,) or not np.isfinite(xyz).all():
+        raise RobotModelError(src, f"foot {spec!r}: expected LINK:x,y,z with three numbers, m")
+    return _add_foot_frame(model, name, xyz)
+
+
+def _add_foot_frame(model: pin.Model, link: str, xyz: FloatArray) -> str:
+    """An operational frame at ``xyz`` (m, in ``link``'s frame) named ``<link>_contact``."""
+    body = model.frames[model.getFrameId(link, pin.FrameType.BODY)]
+    fname = f"{link}_contact"
+    if not model.existFrame(fname):
+        place = body.placement * pin.SE3(np.eye(3), np.asarray(xyz, dtype=float))
+        model.addFrame(
+            pin.Frame(
+                fname,
+                body.parentJoint,
+                model.getFrameId(link, pin.FrameType.BODY),
+                place,
+                pin.FrameType.OP_FRAME,
+            )
+        )
+    return fname
+
+
+def _sphere_feet(model: pin.Model, text: str) -> list[str]:
+    """Feet of a URDF whose feet exist only as collision spheres on the distal links: a frame
+    at each sphere's lowest point with the legs at the neutral posture (joints clipped to
+    their limits), where a standing foot touches the ground."""
+    root = ET.fromstring(text)
+    leaf_joints = set(range(2, model.njoints)) - set(model.parents)
+    q = np.clip(pin.neutral(model), model.lowerPositionLimit, model.upperPositionLimit)
+    q[:7] = [0, 0, 0, 0, 0, 0, 1]
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    feet = []
+    for link in root.iter("link"):
+        name = link.get("name", "")
+        if not model.existFrame(name, pin.FrameType.BODY):
+            continue
+        fid = model.getFrameId(name, pin.FrameType.BODY)
+        if model.frames[fid].parentJoint not in leaf_joints:
+            continue
+        spheres = [c for c in link.iter("collision") if c.find("geometry/sphere") is not None]
+        if len(spheres) != 1:
+            continue
+        col = spheres[0]
+        org = col.find("origin")
+        xyz = np.array(
+            [float(v) for v in (org.get("xyz", "0 0 0") if org is not None else "0 0 0").split()]
+        )
+        r = float(col.find("geometry/sphere").get("radius", "0"))  # type: ignore[union-attr]
+        down = data.oMf[fid].rotation.T @ np.array([0.0, 0.0, -1.0])  # world down, link frame
+        feet.append(_add_foot_frame(model, name, xyz + r * down))
     return feet
 
 
@@ -302,16 +389,20 @@ def load_robot(
         raise RobotModelError(src, f"Pinocchio cannot build a model from it: {err}") from err
 
     check_model_physics(model, src)
-    feet_list = list(feet or ov.feet or []) or _srdf_feet(srdf, model) or _leaf_feet(model)
+    given = list(feet or ov.feet or [])
+    feet_list = (
+        [_foot_frame(model, f, src) for f in given]
+        or _srdf_feet(srdf, model)
+        or _leaf_feet(model)
+        or _sphere_feet(model, text)
+    )
     if not feet_list:
         raise RobotModelError(
             src,
-            "no detectable feet (no SRDF end effectors, no leaf frame named like foot/toe); "
-            "name the foot frames with --feet FRAME,FRAME,...",
+            "no detectable feet (no SRDF end effectors, no leaf frame named like foot/toe, no "
+            "collision sphere on a distal link); name them with --feet FRAME,... or "
+            "--feet LINK:x,y,z,... (the contact point in the link's frame, m)",
         )
-    for f in feet_list:
-        if not model.existFrame(f):
-            raise RobotModelError(src, f"foot frame {f!r} is not in the model")
     chains = [_chain(model, f) for f in feet_list]
     for f, c in zip(feet_list, chains, strict=True):
         if not c:

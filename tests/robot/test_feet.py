@@ -1,0 +1,76 @@
+"""Feet as users' robot descriptions give them: frames, links with an offset (--feet
+LINK:x,y,z), or only a collision sphere on the distal link (its lowest point is the foot)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from fistool import load_robot
+from fistool.errors import RobotModelError
+from fistool.robot.model import split_feet
+from tests.conftest import QUAD, make_urdf
+
+CALVES = [f"{p}_calf" for p, _, _ in QUAD]
+
+
+def _frame_world(robot, frame):  # type: ignore[no-untyped-def]
+    d = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, d, robot.q_standing)
+    return d.oMf[robot.model.getFrameId(frame)].translation
+
+
+def test_feet_split_into_frames_and_links_with_offsets() -> None:
+    assert split_feet("A,B:0,0,-0.02,C", "--feet") == ("A", "B:0,0,-0.02", "C")
+    assert split_feet(" A , B : 1e-3, 0 ,-2 ", "--feet") == ("A", "B:1e-3,0,-2")
+    for bad in ("B:0,0", "", ",", "A,,B"):
+        with pytest.raises(RobotModelError, match="expected FRAME or LINK:x,y,z"):
+            split_feet(bad, "--feet")
+
+
+def test_a_link_with_an_offset_is_the_same_foot_as_a_frame_there(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    urdf = tmp_path / "q.urdf"
+    urdf.write_text(make_urdf(QUAD, abduction=True))  # FL_foot: 0.2 m below FL_calf's joint
+    framed = load_robot(urdf)
+    linked = load_robot(urdf, feet=[f"{c}:0,0,-0.2" for c in CALVES])
+    assert linked.hip_height_m == pytest.approx(framed.hip_height_m, abs=1e-9)
+    for a, b in zip(framed.legs, linked.legs, strict=True):
+        assert b.foot_frame == f"{b.joint_names[-1].split('_')[0]}_calf_contact"
+        assert np.allclose(_frame_world(framed, a.foot_frame), _frame_world(linked, b.foot_frame))
+    with pytest.raises(RobotModelError, match="'FL_shin' is not in the model"):
+        load_robot(urdf, feet=["FL_shin:0,0,-0.2"])
+    with pytest.raises(RobotModelError, match="three numbers"):
+        load_robot(urdf, feet=["FL_calf:0,0,x"])
+
+
+def test_feet_given_only_as_collision_spheres_touch_at_the_spheres_bottom(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    text = make_urdf(QUAD, abduction=True, foot_suffix="_end")  # no frame named like a foot
+    r = 0.02
+    for c in CALVES:
+        text = text.replace(
+            f'<link name="{c}">',
+            f'<link name="{c}"><collision><origin xyz="0 0 -0.2"/>'
+            f'<geometry><sphere radius="{r}"/></geometry></collision>',
+        )
+    urdf = tmp_path / "spheres.urdf"
+    urdf.write_text(text)
+    robot = load_robot(urdf)
+    assert [l.foot_frame for l in robot.legs] == [f"{c}_contact" for c in CALVES]
+    # At the neutral posture the contact frame is the sphere's lowest point: r below its centre.
+    d = robot.model.createData()
+    q = np.clip(
+        pin.neutral(robot.model), robot.model.lowerPositionLimit, robot.model.upperPositionLimit
+    )
+    q[:7] = [0, 0, 0, 0, 0, 0, 1]
+    pin.framesForwardKinematics(robot.model, d, q)
+    for c in CALVES:
+        calf = d.oMf[robot.model.getFrameId(c, pin.FrameType.BODY)]
+        centre = calf.act(np.array([0.0, 0.0, -0.2]))
+        contact = d.oMf[robot.model.getFrameId(f"{c}_contact")].translation
+        assert np.allclose(contact, centre - [0, 0, r], atol=1e-12)
+    # The simulator's contact sphere is the URDF's (the frame lies on it).
+    from fistool.robot.collision import robot_collisions
+
+    col = robot_collisions(robot)
+    assert all(col.foot_radius_m[l] == pytest.approx(r) for l in robot.leg_names)
