@@ -67,4 +67,5 @@ def run_precompute(
                 f"\n\nU* band: 3D tables carry mixed volumes up to {MAX_MIXED_3D // len(model.legs)}"
                 " nodes per leg (--nodes)"
             )
+    summary += "".join(f"\nnote: {n}" for n in model.notes)
     return PrecomputeResult(tables, written, summary, float(tables.meta["seconds"]))  # type: ignore[arg-type]

@@ -89,6 +89,8 @@ class RobotModel:
         q_standing: ``(nq,)`` standing configuration at the nominal hip height.
         fingerprint: hash of the URDF text and the override, stored with table files.
         urdf_text: the URDF the model was built from (a xacro file's expansion).
+        notes: what looks wrong in the description without being an error (placeholder
+            efforts), for the user to check.
     """
 
     name: str
@@ -101,6 +103,7 @@ class RobotModel:
     q_standing: FloatArray = field(repr=False)
     fingerprint: str
     urdf_text: str = field(default="", repr=False)
+    notes: tuple[str, ...] = ()
 
     def leg(self, name: str) -> Leg:
         """The leg called ``name``."""
@@ -509,18 +512,55 @@ def load_robot(
         new_legs.append(replace(leg, q_standing=ql))
     q_stand[2] = hip_height_m - float(np.mean([leg.hip_base[2] for leg in new_legs]))
 
+    mass = float(pin.computeTotalMass(model))
+    notes = _effort_notes(model, new_legs, mass, set(ov.torque_limits_Nm))
     fp = hashlib.sha256(text.encode() + repr(ov).encode() + repr(feet_list).encode()).hexdigest()
     return RobotModel(
         name=name,
         source=src,
         model=model,
         legs=tuple(new_legs),
-        mass_kg=float(pin.computeTotalMass(model)),
+        mass_kg=mass,
         hip_height_m=float(hip_height_m),
         mu=float(ov.mu if ov.mu is not None else DEFAULT_MU),
         q_standing=_readonly(q_stand),
         fingerprint=fp[:16],
         urdf_text=text,
+        notes=notes,
+    )
+
+
+PLACEHOLDER_EFFORT_FACTOR = 3.0
+
+
+def _effort_notes(
+    model: pin.Model, legs: list[Leg], mass_kg: float, overridden: set[str]
+) -> tuple[str, ...]:
+    """A note when a leg's stated efforts look like placeholders.
+
+    The yardstick is the torque that holds the whole robot's weight at the leg's full reach,
+    ``m g L``: the bundled robots' strongest leg joints give 0.2-0.55 of it, so an effort above
+    :data:`PLACEHOLDER_EFFORT_FACTOR` times it (Solo's URDF states 1000 N m, 145 times) is
+    flagged, with the override line to write. Overridden joints are the user's word.
+    """
+    from fistool.robot.ik import leg_reach
+
+    flagged = []
+    for leg in legs:
+        ref = mass_kg * 9.81 * leg_reach(model, leg)
+        for name, lo, hi in zip(leg.joint_names, leg.torque_lower, leg.torque_upper, strict=True):
+            eff = max(abs(float(lo)), abs(float(hi)))
+            if name not in overridden and eff > PLACEHOLDER_EFFORT_FACTOR * ref:
+                flagged.append((name, eff, ref))
+    if not flagged:
+        return ()
+    name, eff, ref = flagged[0]
+    more = f" (and {len(flagged) - 1} more joints)" if len(flagged) > 1 else ""
+    return (
+        f"joint {name}{more}: effort limit {eff:g} N m is {eff / ref:.0f} times the torque "
+        f"that holds the robot's weight at full leg reach ({ref:.1f} N m; real actuators give "
+        "0.2-0.6 of it): a placeholder? the force sets grow with it. Give the actuator's limit "
+        f"in an override: [torque_limits_Nm] {name} = ...",
     )
 
 

@@ -61,8 +61,50 @@ def read_urdf(path: Path) -> str:
         raise RobotModelError(str(path), 'the <robot> element has no name; add name="..."')
     if root.find("link") is None:
         raise RobotModelError(str(path), "the URDF has no <link>")
+    check_tree(root, str(path))
     check_numbers(text, str(path))
     return text
+
+
+def check_tree(root: ET.Element, src: str) -> None:
+    """The links and joints form one tree: unique names, joints between links that exist, one
+    parent per link (a second one closes a loop, which a URDF cannot state), one root."""
+    # findall: the robot's own elements (a <transmission> holds <joint> elements too)
+    links = [ln.get("name", "") for ln in root.findall("link")]
+    joints = [j.get("name", "") for j in root.findall("joint")]
+    for kind, names in (("link", links), ("joint", joints)):
+        seen: set[str] = set()
+        for n in names:
+            if n in seen:
+                raise RobotModelError(src, f"two <{kind}> elements are named {n!r}; rename one")
+            seen.add(n)
+    known = set(links)
+    parent_of: dict[str, str] = {}
+    for j in root.findall("joint"):
+        name = j.get("name", "?")
+        p, c = j.find("parent"), j.find("child")
+        pl = p.get("link") if p is not None else None
+        cl = c.get("link") if c is not None else None
+        for role, link in (("parent", pl), ("child", cl)):
+            if link not in known:
+                raise RobotModelError(
+                    src, f"joint {name!r}: its {role} link {link!r} is not a <link> of the file"
+                )
+        assert cl is not None
+        if cl in parent_of:
+            raise RobotModelError(
+                src,
+                f"link {cl!r} is the child of joints {parent_of[cl]!r} and {name!r}: a closed "
+                "kinematic loop, which URDF cannot describe; keep one joint (fistool models "
+                "open chains)",
+            )
+        parent_of[cl] = name
+    roots = [ln for ln in links if ln not in parent_of]
+    if len(roots) != 1:
+        raise RobotModelError(
+            src,
+            f"{len(roots)} links have no parent joint ({', '.join(roots[:4])}): a URDF is one tree",
+        )
 
 
 # Numeric attributes a URDF parser would silently drop or misread when they are not numbers
@@ -95,7 +137,7 @@ def check_numbers(text: str, src: str) -> None:
     """Every numeric attribute Pinocchio reads is a finite number in range, named when not."""
     root = ET.fromstring(text)
     for kind, table in (("link", _NUMBERS), ("joint", _JOINT_NUMBERS)):
-        for el in root.iter(kind):
+        for el in root.findall(kind):  # the robot's own, not a <transmission>'s <joint>
             for path, attr, count, low in table:
                 for sub in el.findall(path):
                     raw = sub.get(attr)

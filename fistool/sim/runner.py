@@ -199,7 +199,7 @@ class ScenarioRun:
         self.leash = LeashModel(sc.leash, attach, self.d.qpos[:3].copy()) if sc.leash else None
         self.rng = np.random.default_rng(sc.seed)
         self.base_height0 = float(self.d.qpos[2])
-        self.notes = list(self.rs.notes) + self.controller.notes
+        self.notes = list(self.robot.notes) + list(self.rs.notes) + self.controller.notes
 
     def _place_robot(self) -> None:
         """Standing pose, lowered or raised so no foot is inside its surface and the lowest

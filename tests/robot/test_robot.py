@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from types import MappingProxyType
 
 import numpy as np
@@ -201,3 +202,65 @@ def test_continuous_joints_are_revolute_over_one_turn(tmp_path) -> None:  # type
         cont, override=RobotOverride(joint_limits_rad=MappingProxyType({"FL_kfe": (-2.0, -0.2)}))
     )
     assert tuple(c.leg("LF").q_lower)[2] == -2.0 and tuple(c.leg("LF").q_upper)[2] == -0.2
+
+
+def test_placeholder_efforts_are_noted_with_the_override_line(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from fistool import RobotOverride, bundled_names
+
+    urdf = tmp_path / "big.urdf"
+    urdf.write_text(make_urdf(QUAD, abduction=True, effort='effort="1000"'))
+    (note,) = load_robot(urdf).notes
+    assert note.startswith("joint FL_haa (and 11 more joints): effort limit 1000 N m is 28 times")
+    assert note.endswith("[torque_limits_Nm] FL_haa = ...")
+    limits = {f"{p}_{j}": (-30.0, 30.0) for p, _, _ in QUAD for j in ("haa", "hfe", "kfe")}
+    assert (
+        load_robot(urdf, override=RobotOverride(torque_limits_Nm=MappingProxyType(limits))).notes
+        == ()
+    )
+    assert all(load_robot(n).notes == () for n in bundled_names())  # Solo's override included
+
+
+@pytest.mark.parametrize(
+    ("edit", "match"),
+    [
+        (
+            lambda t: t.replace('name="FR_haa"', 'name="FL_haa"'),
+            "two <joint> elements are named 'FL_haa'",
+        ),
+        (
+            lambda t: t.replace('<link name="FR_calf">', '<link name="FL_calf">'),
+            "two <link> elements are named 'FL_calf'",
+        ),
+        (
+            lambda t: t.replace('<child link="FR_hip"/>', '<child link="FR_hipp"/>'),
+            "child link 'FR_hipp' is not a <link>",
+        ),
+        (
+            lambda t: t.replace(
+                "</robot>",
+                '<joint name="loop" type="fixed"><parent link="FR_calf"/><child link="FL_calf"/></joint></robot>',
+            ),
+            "link 'FL_calf' is the child of joints 'FL_kfe' and 'loop': a closed kinematic loop",
+        ),
+        (
+            lambda t: t.replace("</robot>", '<link name="stray"/></robot>'),
+            "2 links have no parent joint (base, stray)",
+        ),
+    ],
+)
+def test_a_urdf_that_is_not_one_tree_is_named(tmp_path, edit, match) -> None:  # type: ignore[no-untyped-def]
+    p = tmp_path / "t.urdf"
+    p.write_text(edit(make_urdf(QUAD, abduction=True)))
+    with pytest.raises(RobotModelError, match=re.escape(match)):
+        load_robot(p)
+
+
+def test_transmission_joints_are_not_robot_joints(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    t = make_urdf(QUAD, abduction=True).replace(
+        "</robot>",
+        '<transmission name="t"><joint name="FL_haa"><hardwareInterface>E</hardwareInterface>'
+        "</joint></transmission></robot>",
+    )
+    p = tmp_path / "t.urdf"
+    p.write_text(t)
+    assert len(load_robot(p).legs) == 4
