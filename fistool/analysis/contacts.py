@@ -1,26 +1,25 @@
-"""Contact events per leg from the simulator's contact flags, with debouncing.
+"""Contact events per leg from the logged contact flags: stance phases, touchdowns, surfaces.
 
-A stance phase is a run of contact; gaps shorter than ``merge_gap_s`` are merged into it (a
-foot skidding or bouncing on touchdown) and phases shorter than ``min_stance_s`` are dropped (a
-swing foot brushing the ground). A touchdown is the start of a stance phase after the log's
-first instant; the stance that is already going at t = 0 is not a step.
+The debouncing that makes a run of contact flags a stance phase, and a touchdown a step, is
+:func:`fistool.sim.contacts.stance_intervals`: the runner counts a run's steps with the same
+function, so ``fistool run``, ``summary.json`` and a suite's table agree.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import pandas as pd
 
+from fistool.sim.contacts import ContactParams, stance_intervals
 
-@dataclass(frozen=True)
-class ContactParams:
-    """Debouncing: merge gaps shorter than ``merge_gap_s``, drop stances shorter than
-    ``min_stance_s`` (both s)."""
-
-    merge_gap_s: float = 0.03
-    min_stance_s: float = 0.03
+__all__ = [
+    "ContactParams",
+    "contact_events",
+    "legs_of",
+    "stance_intervals",
+    "steps_per_leg",
+    "steps_per_surface",
+]
 
 
 def legs_of(state: pd.DataFrame) -> list[str]:
@@ -28,44 +27,6 @@ def legs_of(state: pd.DataFrame) -> list[str]:
     return [
         c.split(".")[1] for c in state.columns if c.startswith("foot.") and c.endswith(".contact")
     ]
-
-
-def stance_intervals(
-    t: np.ndarray, contact: np.ndarray, p: ContactParams
-) -> list[tuple[float, float]]:
-    """``(touchdown_s, liftoff_s)`` of each debounced stance phase; an ongoing stance at the end
-    has ``liftoff_s = nan``; one going at the start has ``touchdown_s = nan``."""
-    c = np.asarray(contact, dtype=bool)
-    if len(c) == 0:
-        return []
-    d = np.diff(c.astype(np.int8))
-    starts = list(np.flatnonzero(d == 1) + 1)
-    ends = list(np.flatnonzero(d == -1) + 1)
-    if c[0]:
-        starts.insert(0, 0)
-    if c[-1]:
-        ends.append(len(c))
-    raw = []
-    for s, e in zip(starts, ends, strict=True):
-        ts = np.nan if s == 0 else float(t[s])
-        te = np.nan if e == len(c) else float(t[e])
-        raw.append([ts, te, float(t[s]), float(t[e - 1])])
-    merged: list[list[float]] = []
-    for iv in raw:
-        if merged and iv[2] - merged[-1][3] <= p.merge_gap_s:
-            merged[-1][1], merged[-1][3] = iv[1], iv[3]
-        else:
-            merged.append(iv)
-    # A stance that starts within the first merge gap is the one the log began in.
-    if merged and not np.isnan(merged[0][0]) and merged[0][2] - float(t[0]) <= p.merge_gap_s:
-        merged[0][0] = np.nan
-    out = []
-    for ts, te, first, last in merged:
-        open_end = np.isnan(te) or np.isnan(ts)
-        if not open_end and last - first < p.min_stance_s:
-            continue
-        out.append((ts, te))
-    return out
 
 
 def contact_events(state: pd.DataFrame, p: ContactParams | None = None) -> pd.DataFrame:
@@ -106,7 +67,8 @@ def contact_events(state: pd.DataFrame, p: ContactParams | None = None) -> pd.Da
 
 
 def steps_per_leg(events: pd.DataFrame, legs: list[str]) -> dict[str, int]:
-    """Touchdowns per leg (stance phases that began during the log)."""
+    """Touchdowns per leg (stance phases that began during the log); over a whole log, the
+    same as the run's own count (:func:`fistool.sim.contacts.count_steps`)."""
     td = events.dropna(subset=["touchdown_s"])
     return {leg: int((td["leg"] == leg).sum()) for leg in legs}
 

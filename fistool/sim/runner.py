@@ -25,13 +25,13 @@ from fistool.control.controller import Controller
 from fistool.control.state import Command, RobotState
 from fistool.robot.model import RobotModel, load_robot, restrict_leg_motion
 from fistool.robot.override import load_override
+from fistool.sim.contacts import count_steps
 from fistool.sim.disturbance import LeashModel, PushSchedule
 from fistool.sim.mjcf import compile_spec, pin_to_qpos, robot_spec, sim_index
 from fistool.sim.scenario import CommandSegment, Scenario
 from fistool.sim.world import add_world, belt_speeds, enable_belts, surface_at
 
 FloatArray = NDArray[np.float64]
-AIRBORNE_DEBOUNCE_S = 0.04  # a touchdown counts after at least this long off the ground
 
 
 class TickWorld(NamedTuple):
@@ -300,9 +300,10 @@ class ScenarioRun:
         frames, renderer = self._open_renderer(video, summary)
         dt = 1.0 / sc.rates.control_hz
         n_ticks = int(round(sc.duration_s * sc.rates.control_hz))
-        last_contact_t = [0.0] * n_legs
-        airborne = [False] * n_legs
-        steps = [0] * n_legs
+        # Each logged tick's contact flags, for the step count (the analysis's own rule).
+        tick_t = np.zeros(n_ticks)
+        tick_contact = np.zeros((n_ticks, n_legs), dtype=bool)
+        n_logged = 0
         distance = 0.0
         next_flush = 1.0
         next_progress = 0.0
@@ -320,14 +321,6 @@ class ScenarioRun:
                     break
                 t = d.time
                 contact, force, surface, bad = self.contacts()
-                for k in range(n_legs):
-                    if contact[k]:
-                        if airborne[k] and t - last_contact_t[k] >= AIRBORNE_DEBOUNCE_S:
-                            steps[k] += 1
-                        airborne[k] = False
-                        last_contact_t[k] = t
-                    else:
-                        airborne[k] = True
                 # Fall?
                 bx, by, bz = d.qpos[0:3].tolist()
                 under = self.surfaces[surface_at(self.surfaces, bx, by)]
@@ -337,6 +330,9 @@ class ScenarioRun:
                     summary.fall_time_s = t
                     summary.fall_reason = f"{bad} touched the ground" if bad else "base too low"
                     break
+                tick_t[n_logged] = t
+                tick_contact[n_logged] = contact
+                n_logged += 1
                 # World at this tick.
                 speeds = belt_speeds(belts, t)
                 for gid, v in zip(self.belt_geoms, speeds, strict=True):
@@ -407,7 +403,10 @@ class ScenarioRun:
         summary.duration_s = float(t)
         summary.distance_m = distance
         summary.mean_speed_mps = distance / t if t > 0 else 0.0
-        summary.steps = dict(zip(legs, steps, strict=True))
+        summary.steps = {
+            leg: count_steps(tick_t[:n_logged], tick_contact[:n_logged, k])
+            for k, leg in enumerate(legs)
+        }
         summary.wall_s = time.perf_counter() - wall0
         summary.realtime_factor = summary.duration_s / summary.wall_s if summary.wall_s else 0.0
         if video and frames:

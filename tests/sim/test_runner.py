@@ -215,3 +215,15 @@ def test_a_robot_with_continuous_leg_joints_trots(tmp_path):
     v = _series(sink, lambda r: r["base"]["v_over_surface"])
     assert not summary.fell and min(summary.steps.values()) >= 5
     assert np.mean(v[len(v) // 2 :]) == pytest.approx(0.5, rel=0.25)
+
+
+@pytest.mark.parametrize(("scenario", "robot"), [("split-walkway-1", "go1"), ("trot", "anymal_c")])
+def test_the_run_and_its_analysis_count_the_same_steps(tmp_path, scenario, robot):
+    # One definition of a step (fistool.sim.contacts): the run's summary, summary.json and a
+    # suite's table cannot disagree (go1's board leg was 0 steps in one and 1 in the other).
+    from fistool.analysis.report import analyze
+    from fistool.log.record import run_and_log
+
+    lr = run_and_log(scenario, ["duration_s=6"], robot=robot, out=tmp_path / "r.mcap")
+    assert lr.summary.steps == analyze(lr.log_path).summary["steps"]
+    assert sum(lr.summary.steps.values()) > 10
