@@ -1,16 +1,20 @@
 """Recovery from disturbances: pushes, and belt starts and stops.
 
-For each disturbance at ``t_d`` (a push's start; a change of a belt's speed), over the window
-``[t_d, t_d + window_s]``:
+For each disturbance (:func:`fistool.sim.schedules.disturbances`: a push, a change of a belt's
+speed) beginning at ``t_d`` and fully acting by ``t_e`` (the push's end, the belt ramp's end),
+over the window ``[t_d, t_d + window_s]``:
 
 - velocity error: horizontal base velocity over the world minus the commanded velocity (in
   the world); its peak magnitude;
-- recovery time: from ``t_d`` to the start of the first ``hold_s`` during which the velocity
-  error stays inside the band and roll and pitch under ``band_rad`` (``None``: not recovered
-  within the window). The band is ``band_mps``, or 1.5 times the 95th percentile of the error
-  in the ``baseline_s`` before the disturbance if that is larger: a gait's own within-stride
-  velocity swing is not an unrecovered disturbance;
-- steps taken (touchdowns) until recovered (or over the window);
+- recovery time: from ``t_e`` to the start of the first ``hold_s`` during which the velocity
+  error stays inside the band and roll and pitch under ``band_rad``, searched from the first
+  moment after ``t_e`` that is outside them (a belt's drag on the feet throws the body out a
+  second or more after its ramp ends, and a hold found before that is no recovery); 0 when
+  nothing leaves the band after ``t_e``; ``None`` when not recovered within the window (a log
+  that ends inside the band before a whole hold counts as recovered where that stretch began). The band is ``band_mps``, or 1.5
+  times the 95th percentile of the error in the ``baseline_s`` before the disturbance if that
+  is larger: a gait's own within-stride velocity swing is not an unrecovered disturbance;
+- steps taken (touchdowns) from ``t_d`` until recovered (or over the window);
 - peak roll and pitch, rad;
 - capture-point excursion: the largest distance of the capture point ``p + v sqrt(z/g)`` from
   the centroid of the feet in contact, m;
@@ -35,34 +39,6 @@ class RecoveryParams:
     hold_s: float = 0.5
     window_s: float = 5.0
     baseline_s: float = 2.0
-
-
-def disturbances(params: dict[str, Any], duration_s: float) -> list[dict[str, Any]]:
-    """Pushes and belt speed changes of a run, in time order."""
-    out = []
-    for p in params.get("pushes", []):
-        out.append(
-            {
-                "kind": "push",
-                "t_s": float(p["t_s"]),
-                "description": f"push {list(p['impulse_Ns'])} N s over {p['duration_s']} s ({p['frame']} frame)",
-            }
-        )
-    for b in params.get("world", {}).get("belts", []):
-        prev = 0.0
-        for pt in b.get("speed", []):
-            v = float(pt["speed_mps"])
-            if v != prev and float(pt["t_s"]) < duration_s:
-                kind = "belt start" if prev == 0 else ("belt stop" if v == 0 else "belt change")
-                out.append(
-                    {
-                        "kind": kind,
-                        "t_s": float(pt["t_s"]),
-                        "description": f"belt {b['name']}: {prev} -> {v} m/s",
-                    }
-                )
-            prev = v
-    return sorted(out, key=lambda d: d["t_s"])
 
 
 def velocity_error(state: pd.DataFrame) -> np.ndarray:
@@ -114,14 +90,22 @@ def recovery_metrics(
     ok = (err < band) & (np.abs(roll) < p.band_rad) & (np.abs(pitch) < p.band_rad)
     dt = float(np.median(np.diff(t)))
     need = max(int(round(p.hold_s / dt)), 1)
+    te = float(disturbance.get("effective_s", t0))
+    after = np.flatnonzero(t >= te)
     rec_time = None
-    run = 0
-    for i, good in enumerate(ok):
-        run = run + 1 if good else 0
-        if run >= need:
-            rec_time = float(t[i - need + 1] - t0)
-            break
-    t_end = t0 + (rec_time if rec_time is not None else p.window_s)
+    if len(after) and ok[after].all():
+        rec_time = 0.0  # nothing left the band once the disturbance had acted
+    elif len(after):
+        first = after[int(np.argmax(~ok[after]))]  # the first sample the disturbance threw out
+        run = 0
+        for i in range(first, len(ok)):
+            run = run + 1 if ok[i] else 0
+            if run >= need:
+                rec_time = float(t[i - need + 1] - te)
+                break
+        if rec_time is None and run > 0 and t[-1] < t0 + p.window_s - dt:
+            rec_time = float(t[len(ok) - run] - te)  # in the band until the log ends
+    t_end = (te + rec_time) if rec_time is not None else t0 + p.window_s
     td = events.dropna(subset=["touchdown_s"])
     steps = int(((td["touchdown_s"] > t0) & (td["touchdown_s"] <= t_end)).sum())
     # Capture point against the centroid of the feet in contact.

@@ -30,11 +30,12 @@ from fistool.analysis.contacts import (
 )
 from fistool.analysis.cot import cost_of_transport
 from fistool.analysis.gait import GaitParams, segment_gait, strides
-from fistool.analysis.recovery import RecoveryParams, disturbances, recovery_metrics
-from fistool.analysis.segments import command_segments
+from fistool.analysis.recovery import RecoveryParams, recovery_metrics
+from fistool.analysis.segments import command_segments, scenario_of
 from fistool.errors import DamagedLogWarning, LogFormatError, ParameterError, UnfinishedLogWarning
 from fistool.files import atomic_path, make_folder, write_text
 from fistool.log.frames import LogFrames, load_frames
+from fistool.sim.schedules import disturbances
 
 SCHEMA = "fistool.summary/1"
 
@@ -83,16 +84,16 @@ def analyze(
         raise LogFormatError(str(path), "holds no /state messages in the chosen time span")
     meta = frames.meta
     params = meta.get("params", {})
+    if not isinstance(params, dict):
+        raise LogFormatError(str(path), "its scenario parameters (metadata 'params') are damaged")
     legs = legs_of(state)
     t0, t1 = float(state.index[0]), float(state.index[-1])
     events = contact_events(state, ContactParams())
     st = strides(events, legs, GaitParams())
     mass = float(meta.get("mass_kg", 1.0))
-    segs = [
-        s
-        for s in command_segments(params, float(params.get("duration_s", t1)), settle_s)
-        if s.end_s > t0 and s.start_s < t1
-    ]
+    sc = scenario_of(params, str(path))
+    duration = float(params.get("duration_s", t1))
+    segs = [s for s in command_segments(sc, duration, settle_s) if s.end_s > t0 and s.start_s < t1]
     seg_rows = []
     for s in segs:
         a, b = max(s.settled_s, t0), min(s.end_s, t1)
@@ -125,9 +126,9 @@ def analyze(
     fell = bool(summ.get("fell", False))
     fall_t = summ.get("fall_time_s")
     recs = [
-        recovery_metrics(state, events, d, fall_t, RecoveryParams())
-        for d in disturbances(params, float(params.get("duration_s", t1)))
-        if t0 <= d["t_s"] <= t1
+        recovery_metrics(state, events, d.as_dict(), fall_t, RecoveryParams())
+        for d in disturbances(sc, duration)
+        if t0 <= d.t_s <= t1
     ]
     stance_all = {l: events[events["leg"] == l]["stance_s"].dropna() for l in legs}
     summary = {

@@ -1,7 +1,8 @@
 """Command segments: the spans of a run over which the command and belt speeds are constant.
 
-Boundaries are every command change and every belt-speed change of the scenario (taken from
-the log's resolved parameters); metrics of a segment skip its first ``settle_s`` so the ramp
+Boundaries are every command change and every belt-speed change of the scenario (the log's
+resolved parameters read back as a :class:`~fistool.sim.scenario.Scenario`, so the simulator's
+schedule code and defaults apply); metrics of a segment skip its first ``settle_s`` so the ramp
 and the transient after a change do not count.
 """
 
@@ -9,6 +10,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from typing import Any
+
+from fistool.config import from_dict
+from fistool.errors import LogFormatError, ScenarioError
+from fistool.sim.scenario import Scenario
+from fistool.sim.schedules import change_times
 
 
 @dataclass(frozen=True)
@@ -46,28 +52,27 @@ def _step_value(points: list[tuple[float, Any]], t: float, default: Any) -> Any:
     return v
 
 
-def command_segments(
-    params: dict[str, Any], duration_s: float, settle_s: float = 1.0
-) -> list[Segment]:
-    """Segments of a run from its resolved scenario parameters (the log's ``params``)."""
+def scenario_of(params: dict[str, Any], source: str = "the log") -> Scenario:
+    """The :class:`Scenario` a log's resolved parameters describe (its ``params`` metadata), so
+    the analysis reads schedules with the simulator's own code and defaults."""
+    try:
+        return from_dict(Scenario, params, f"{source}'s parameters")
+    except ScenarioError as err:
+        raise LogFormatError(
+            source, f"its scenario parameters do not fit this fistool's scenario schema ({err})"
+        ) from err
+
+
+def command_segments(sc: Scenario, duration_s: float, settle_s: float = 1.0) -> list[Segment]:
+    """Segments of a run of scenario ``sc`` up to ``duration_s``."""
     cmd_pts = [
-        (
-            float(c["t_s"]),
-            {"vx_mps": c["vx_mps"], "vy_mps": c["vy_mps"], "yaw_rate_rps": c["yaw_rate_rps"]},
-        )
-        for c in params.get("command", [])
+        (c.t_s, {"vx_mps": c.vx_mps, "vy_mps": c.vy_mps, "yaw_rate_rps": c.yaw_rate_rps})
+        for c in sc.command
     ]
-    ramp = float(params.get("command_ramp_s", 0.5))
-    belts = params.get("world", {}).get("belts", [])
-    belt_pts = {
-        b["name"]: [(float(p["t_s"]), float(p["speed_mps"])) for p in b.get("speed", [])]
-        for b in belts
-    }
-    ramps = [ramp] + [float(b.get("ramp_s", 0.0)) for b in belts]
-    cuts = {0.0, float(duration_s)}
-    cuts |= {t for t, _ in cmd_pts if 0 < t < duration_s}
-    for pts in belt_pts.values():
-        cuts |= {t for t, _ in pts if 0 < t < duration_s}
+    belts = sc.world.belts
+    belt_pts = {b.name: [(p.t_s, p.speed_mps) for p in b.speed] for b in belts}
+    ramps = [sc.command_ramp_s] + [b.ramp_s for b in belts]
+    cuts = {0.0, float(duration_s)} | {t for t in change_times(sc) if 0 < t < duration_s}
     edges = sorted(cuts)
     zero = {"vx_mps": 0.0, "vy_mps": 0.0, "yaw_rate_rps": 0.0}
     out = []

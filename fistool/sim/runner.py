@@ -28,8 +28,9 @@ from fistool.robot.override import load_override
 from fistool.sim.contacts import count_steps
 from fistool.sim.disturbance import LeashModel, PushSchedule
 from fistool.sim.mjcf import compile_spec, pin_to_qpos, robot_spec, sim_index
-from fistool.sim.scenario import CommandSegment, Scenario
-from fistool.sim.world import add_world, belt_speeds, enable_belts, surface_at
+from fistool.sim.scenario import Scenario
+from fistool.sim.schedules import belt_speeds, command_at
+from fistool.sim.world import add_world, enable_belts, surface_at
 
 FloatArray = NDArray[np.float64]
 
@@ -96,22 +97,6 @@ class RunSummary:
 
     def as_dict(self) -> dict[str, Any]:
         return dict(self.__dict__)
-
-
-def command_at(segments: tuple[CommandSegment, ...], t: float, ramp_s: float) -> Command:
-    """The velocity command at ``t``: piecewise constant, each change ramped over ``ramp_s``."""
-    prev = (0.0, 0.0, 0.0)
-    cur = prev
-    for seg in segments:
-        if t < seg.t_s:
-            break
-        target = (seg.vx_mps, seg.vy_mps, seg.yaw_rate_rps)
-        if ramp_s > 0 and t < seg.t_s + ramp_s:
-            a = (t - seg.t_s) / ramp_s
-            cur = tuple(p + a * (q - p) for p, q in zip(cur, target, strict=True))  # type: ignore[assignment]
-            return Command(*cur)
-        cur = target
-    return Command(*cur)
 
 
 def prepare_robot(sc: Scenario) -> RobotModel:

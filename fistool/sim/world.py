@@ -16,7 +16,10 @@ from numpy.typing import NDArray
 
 from fistool.robot.model import RobotModel
 from fistool.sim.mjcf import WORLD_CONTYPE, SimParams
-from fistool.sim.scenario import Belt, Board, SpeedPoint, World
+from fistool.sim.scenario import Board, World
+from fistool.sim.schedules import belt_speeds, scheduled
+
+__all__ = ["belt_speeds", "scheduled"]  # where the world's schedules used to live
 
 FloatArray = NDArray[np.float64]
 BOX_THICKNESS_M = 0.05
@@ -128,25 +131,6 @@ def surface_at(surfaces: list[Surface], x: float, y: float) -> int:
         if s.x_range_m[0] <= x <= s.x_range_m[1] and s.y_range_m[0] <= y <= s.y_range_m[1]:
             return i
     return len(surfaces) - 1
-
-
-def scheduled(points: tuple[SpeedPoint, ...], t: float, ramp_s: float) -> float:
-    """Value of a piecewise-constant schedule at ``t``, each change ramped linearly over
-    ``ramp_s`` from its breakpoint; 0 before the first point."""
-    value = 0.0
-    for p in points:
-        if t < p.t_s:
-            break
-        if ramp_s > 0 and t < p.t_s + ramp_s:
-            value += (p.speed_mps - value) * (t - p.t_s) / ramp_s
-            return value
-        value = p.speed_mps
-    return value
-
-
-def belt_speeds(belts: tuple[Belt, ...], t: float) -> list[float]:
-    """Each belt's speed at ``t``, m/s (positive: surface moving toward -x)."""
-    return [scheduled(b.speed, t, b.ramp_s) for b in belts]
 
 
 def enable_belts(m: mujoco.MjModel) -> None:

@@ -8,8 +8,9 @@ import pytest
 
 from fistool.analysis.contacts import contact_events
 from fistool.analysis.cot import cost_of_transport
-from fistool.analysis.recovery import RecoveryParams, disturbances, recovery_metrics
-from fistool.analysis.segments import command_segments
+from fistool.analysis.recovery import RecoveryParams, recovery_metrics
+from fistool.analysis.segments import command_segments, scenario_of
+from fistool.sim.schedules import disturbances
 
 RATE = 500.0
 
@@ -99,12 +100,15 @@ def test_segments_and_disturbances_from_parameters():
         },
         "pushes": [{"t_s": 3.0, "impulse_Ns": [1, 0, 0], "duration_s": 0.1, "frame": "body"}],
     }
-    segs = command_segments(params, 10.0, settle_s=1.0)
+    sc = scenario_of(params)  # the log's params, read back with the simulator's schema
+    segs = command_segments(sc, 10.0, settle_s=1.0)
     assert [(s.start_s, s.end_s) for s in segs] == [(0.0, 0.5), (0.5, 5.0), (5.0, 8.0), (8.0, 10.0)]
     assert segs[1].walking_speed_mps == 0.3 and segs[2].walking_speed_mps == pytest.approx(0.7)
     assert segs[2].settled_s == pytest.approx(5.0 + 1.0 + 1.0)
-    kinds = [d["kind"] for d in disturbances(params, 10.0)]
+    kinds = [d.kind for d in disturbances(sc, 10.0)]
     assert kinds == ["push", "belt start", "belt stop"]
+    # Each with the time it has fully acted by: the push's end, the belt ramp's end.
+    assert [d.effective_s for d in disturbances(sc, 10.0)] == [3.1, 6.0, 9.0]
 
 
 def test_attitude_excursions_of_a_sinusoidal_roll():
@@ -121,3 +125,44 @@ def test_attitude_excursions_of_a_sinusoidal_roll():
     assert a["roll_max_rad"] == pytest.approx(A, rel=1e-6)
     assert a["pitch_max_rad"] == pytest.approx(0.05) and a["pitch_p95_rad"] == pytest.approx(0.05)
     assert attitude_excursions(state, 20.0, 30.0)["roll_max_rad"] is None
+
+
+def test_recovery_after_a_belt_start_counts_from_the_ramps_end_past_the_delayed_peak():
+    # A belt ramping up over 0.5 s from t_d pushes the feet a second later: the velocity error
+    # is nil at the ramp's end and peaks 1.5 s after t_d. The recovery is the decay after that
+    # peak, measured from the ramp's end (it was "0.00 s, 0 steps" when measured from t_d).
+    A, tau, band, td, ramp, delay = 0.7, 0.4, 0.15, 2.0, 0.5, 1.5
+
+    def vx(t):
+        return np.where(t >= td + delay, A * np.exp(-(t - td - delay) / tau), 0.0)
+
+    state = _frame(
+        10.0,
+        **{
+            "base.vel.x": vx,
+            "base.vel.y": 0.0,
+            "cmd.vx": 0.0,
+            "cmd.vy": 0.0,
+            "base.rpy.yaw": 0.0,
+            "base.rpy.roll": 0.0,
+            "base.rpy.pitch": 0.0,
+            "base.pos.x": 0.0,
+            "base.pos.y": 0.0,
+            "base.pos.z": 0.3,
+            "foot.LF.contact": 1.0,
+            "foot.LF.x": 0.0,
+            "foot.LF.y": 0.0,
+            "foot.LF.surface": "ground",
+        },
+    )
+    d = {"kind": "belt start", "t_s": td, "effective_s": td + ramp, "description": ""}
+    r = recovery_metrics(state, contact_events(state), d, None, RecoveryParams(band_mps=band))
+    expected = (delay - ramp) + tau * np.log(A / band)
+    assert r["recovered"] and r["time_s"] == pytest.approx(expected, abs=0.003)
+    assert r["peak_velocity_error_mps"] == pytest.approx(A, rel=1e-6)
+    # Nothing leaves the band after the disturbance has acted: recovered at once.
+    calm = dict(d, t_s=8.0, effective_s=8.5)
+    assert (
+        recovery_metrics(state, contact_events(state), calm, None, RecoveryParams())["time_s"]
+        == 0.0
+    )

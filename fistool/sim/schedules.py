@@ -1,0 +1,102 @@
+"""Schedules of a scenario as pure functions of it: the command, the belt speeds, and the
+disturbances with their effective ends. The simulator drives the run with them and the
+analysis reads a log's segments and recoveries from them, so neither re-derives the other's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from fistool.control.state import Command
+from fistool.sim.scenario import Belt, CommandSegment, Scenario, SpeedPoint
+
+
+def command_at(segments: tuple[CommandSegment, ...], t: float, ramp_s: float) -> Command:
+    """The velocity command at ``t``: piecewise constant, each change ramped over ``ramp_s``."""
+    prev = (0.0, 0.0, 0.0)
+    cur = prev
+    for seg in segments:
+        if t < seg.t_s:
+            break
+        target = (seg.vx_mps, seg.vy_mps, seg.yaw_rate_rps)
+        if ramp_s > 0 and t < seg.t_s + ramp_s:
+            a = (t - seg.t_s) / ramp_s
+            cur = tuple(p + a * (q - p) for p, q in zip(cur, target, strict=True))  # type: ignore[assignment]
+            return Command(*cur)
+        cur = target
+    return Command(*cur)
+
+
+def scheduled(points: tuple[SpeedPoint, ...], t: float, ramp_s: float) -> float:
+    """Value of a piecewise-constant schedule at ``t``, each change ramped linearly over
+    ``ramp_s`` from its breakpoint; 0 before the first point."""
+    value = 0.0
+    for p in points:
+        if t < p.t_s:
+            break
+        if ramp_s > 0 and t < p.t_s + ramp_s:
+            value += (p.speed_mps - value) * (t - p.t_s) / ramp_s
+            return value
+        value = p.speed_mps
+    return value
+
+
+def belt_speeds(belts: tuple[Belt, ...], t: float) -> list[float]:
+    """Each belt's speed at ``t``, m/s (positive: surface moving toward -x)."""
+    return [scheduled(b.speed, t, b.ramp_s) for b in belts]
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """A push, or a change of a belt's speed.
+
+    Attributes:
+        kind: ``push``, ``belt start``, ``belt stop`` or ``belt change``.
+        t_s: when it begins, s.
+        effective_s: when it has fully acted: a push's end, a belt ramp's end, s.
+        description: one line for reports.
+    """
+
+    kind: str
+    t_s: float
+    effective_s: float
+    description: str
+
+    def as_dict(self) -> dict[str, object]:
+        return dict(self.__dict__)
+
+
+def disturbances(sc: Scenario, until_s: float | None = None) -> list[Disturbance]:
+    """The scenario's pushes and belt-speed changes that begin before ``until_s`` (default:
+    its duration), in time order."""
+    end = sc.duration_s if until_s is None else until_s
+    out = [
+        Disturbance(
+            "push",
+            p.t_s,
+            p.t_s + p.duration_s,
+            f"push {list(p.impulse_Ns)} N s over {p.duration_s} s ({p.frame} frame)",
+        )
+        for p in sc.pushes
+    ]
+    for b in sc.world.belts:
+        prev = 0.0
+        for pt in b.speed:
+            v = pt.speed_mps
+            if v != prev:
+                kind = "belt start" if prev == 0 else ("belt stop" if v == 0 else "belt change")
+                out.append(
+                    Disturbance(
+                        kind, pt.t_s, pt.t_s + b.ramp_s, f"belt {b.name}: {prev} -> {v} m/s"
+                    )
+                )
+            prev = v
+    return sorted((d for d in out if d.t_s < end), key=lambda d: d.t_s)
+
+
+def change_times(sc: Scenario) -> list[float]:
+    """Every time the command or a belt's speed schedule changes, s."""
+    times = {c.t_s for c in sc.command}
+    for b in sc.world.belts:
+        times |= {p.t_s for p in b.speed}
+    return sorted(times)
