@@ -63,6 +63,17 @@ class SuiteRun:
     set: tuple[str, ...] = ()
     expect: tuple[str, ...] = ()
 
+    def scenario_args(self) -> dict[str, Any]:
+        """What :func:`~fistool.sim.scenario.load_scenario` (and ``run_and_log``) take for it."""
+        return {
+            "name_or_file": self.scenario,
+            "sets": list(self.set),
+            "robot": self.robot,
+            "controller": self.controller,
+            "seed": self.seed,
+            "robot_override": self.robot_override,
+        }
+
 
 @dataclass(frozen=True)
 class Suite:
@@ -176,14 +187,7 @@ def load_suite(
     robots: set[tuple[str, str, object]] = set()
     for i, r in enumerate(suite.runs):
         try:
-            sc, _, _ = load_scenario(
-                r.scenario,
-                list(r.set),
-                robot=r.robot,
-                controller=r.controller,
-                seed=r.seed,
-                robot_override=r.robot_override,
-            )
+            sc, _, _ = load_scenario(**r.scenario_args())
             if (sc.robot, sc.robot_override, sc.injury) not in robots:
                 robots.add((sc.robot, sc.robot_override, sc.injury))
                 prepare_robot(sc)
@@ -231,15 +235,7 @@ def _run_one(run: SuiteRun, out_dir: str) -> dict[str, Any]:
         res["error"] = "not run: the suite was interrupted"
         return res
     try:
-        lr = run_and_log(
-            run.scenario,
-            list(run.set),
-            robot=run.robot,
-            controller=run.controller,
-            seed=run.seed,
-            robot_override=run.robot_override,
-            out=log,
-        )
+        lr = run_and_log(**run.scenario_args(), out=log)
         if lr.summary.interrupted:
             res["interrupted"] = True
             res["error"] = f"interrupted at {lr.summary.duration_s:.2f} s (its log is kept)"

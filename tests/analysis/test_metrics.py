@@ -45,14 +45,9 @@ def test_cost_of_transport_of_known_work_and_distance():
     assert cost_of_transport(still, m, 0, 2)["abs"] is None  # no distance: undefined
 
 
-def test_recovery_time_of_an_exponential_decay():
-    A, tau, band, td = 0.8, 0.4, 0.15, 2.0
-
-    def vx(t):
-        return np.where(t >= td, A * np.exp(-(t - td) / tau), 0.0)
-
-    z = 0.3
-    state = _frame(
+def _standing_frame(vx, z):  # type: ignore[no-untyped-def]
+    """10 s of a level base at height ``z`` over one foot, moving at ``vx(t)`` (no command)."""
+    return _frame(
         10.0,
         **{
             "base.vel.x": vx,
@@ -71,6 +66,16 @@ def test_recovery_time_of_an_exponential_decay():
             "foot.LF.surface": "ground",
         },
     )
+
+
+def test_recovery_time_of_an_exponential_decay():
+    A, tau, band, td = 0.8, 0.4, 0.15, 2.0
+
+    def vx(t):
+        return np.where(t >= td, A * np.exp(-(t - td) / tau), 0.0)
+
+    z = 0.3
+    state = _standing_frame(vx, z)
     ev = contact_events(state)
     r = recovery_metrics(
         state,
@@ -136,25 +141,7 @@ def test_recovery_after_a_belt_start_counts_from_the_ramps_end_past_the_delayed_
     def vx(t):
         return np.where(t >= td + delay, A * np.exp(-(t - td - delay) / tau), 0.0)
 
-    state = _frame(
-        10.0,
-        **{
-            "base.vel.x": vx,
-            "base.vel.y": 0.0,
-            "cmd.vx": 0.0,
-            "cmd.vy": 0.0,
-            "base.rpy.yaw": 0.0,
-            "base.rpy.roll": 0.0,
-            "base.rpy.pitch": 0.0,
-            "base.pos.x": 0.0,
-            "base.pos.y": 0.0,
-            "base.pos.z": 0.3,
-            "foot.LF.contact": 1.0,
-            "foot.LF.x": 0.0,
-            "foot.LF.y": 0.0,
-            "foot.LF.surface": "ground",
-        },
-    )
+    state = _standing_frame(vx, 0.3)
     d = {"kind": "belt start", "t_s": td, "effective_s": td + ramp, "description": ""}
     r = recovery_metrics(state, contact_events(state), d, None, RecoveryParams(band_mps=band))
     expected = (delay - ramp) + tau * np.log(A / band)
