@@ -1,20 +1,23 @@
 """Recovery from disturbances: pushes, and belt starts and stops.
 
 For each disturbance (:func:`fistool.sim.schedules.disturbances`: a push, a change of a belt's
-speed) beginning at ``t_d`` and fully acting by ``t_e`` (the push's end, the belt ramp's end),
-over the window ``[t_d, t_d + window_s]``:
+speed) beginning at ``t_d`` (fully acting by ``t_e``, the push's end or the belt ramp's end,
+recorded as ``effective_s``), over the window ``[t_d, t_d + window_s]``:
 
 - velocity error: horizontal base velocity over the world minus the commanded velocity (in
   the world); its peak magnitude;
-- recovery time: from ``t_e`` to the start of the first ``hold_s`` during which the velocity
-  error stays inside the band and roll and pitch under ``band_rad``, searched from the first
-  moment after ``t_e`` that is outside them (a belt's drag on the feet throws the body out a
-  second or more after its ramp ends, and a hold found before that is no recovery); 0 when
-  nothing leaves the band after ``t_e``; ``None`` when not recovered within the window (a log
-  that ends inside the band before a whole hold counts as recovered where that stretch began). The band is ``band_mps``, or 1.5
-  times the 95th percentile of the error in the ``baseline_s`` before the disturbance if that
-  is larger: a gait's own within-stride velocity swing is not an unrecovered disturbance;
-- steps taken (touchdowns) from ``t_d`` until recovered (or over the window);
+- recovery time: from ``t_d`` to the start of the first ``hold_s`` during which the velocity
+  error stays inside the band and roll and pitch under ``band_rad`` (``None``: not recovered
+  within the window). The band is ``band_mps``, or 1.5 times the 95th percentile of the error
+  in the ``baseline_s`` before the disturbance if that is larger: a gait's own within-stride
+  velocity swing is not an unrecovered disturbance. Known limit: after a belt start the first
+  such hold can come before the belt's drag reaches the body (go1's split walkway: "0.00 s"
+  while the error peaks at 0.55 m/s a second later). Searching from the first out-of-band
+  moment after ``t_e`` fixes that case but fails anymal_c's trot on the started belt, whose
+  within-stride swing (up to 0.157 m/s, against a 0.15 m/s band measured while it stood)
+  never holds 0.5 s inside: the fix wants a band, or an error, that knows the gait after the
+  disturbance (a stride-averaged error), not only before it;
+- steps taken (touchdowns) until recovered (or over the window);
 - peak roll and pitch, rad;
 - capture-point excursion: the largest distance of the capture point ``p + v sqrt(z/g)`` from
   the centroid of the feet in contact, m;
@@ -90,22 +93,14 @@ def recovery_metrics(
     ok = (err < band) & (np.abs(roll) < p.band_rad) & (np.abs(pitch) < p.band_rad)
     dt = float(np.median(np.diff(t)))
     need = max(int(round(p.hold_s / dt)), 1)
-    te = float(disturbance.get("effective_s", t0))
-    after = np.flatnonzero(t >= te)
     rec_time = None
-    if len(after) and ok[after].all():
-        rec_time = 0.0  # nothing left the band once the disturbance had acted
-    elif len(after):
-        first = after[int(np.argmax(~ok[after]))]  # the first sample the disturbance threw out
-        run = 0
-        for i in range(first, len(ok)):
-            run = run + 1 if ok[i] else 0
-            if run >= need:
-                rec_time = float(t[i - need + 1] - te)
-                break
-        if rec_time is None and run > 0 and t[-1] < t0 + p.window_s - dt:
-            rec_time = float(t[len(ok) - run] - te)  # in the band until the log ends
-    t_end = (te + rec_time) if rec_time is not None else t0 + p.window_s
+    run = 0
+    for i, good in enumerate(ok):
+        run = run + 1 if good else 0
+        if run >= need:
+            rec_time = float(t[i - need + 1] - t0)
+            break
+    t_end = t0 + (rec_time if rec_time is not None else p.window_s)
     td = events.dropna(subset=["touchdown_s"])
     steps = int(((td["touchdown_s"] > t0) & (td["touchdown_s"] <= t_end)).sum())
     # Capture point against the centroid of the feet in contact.

@@ -130,26 +130,3 @@ def test_attitude_excursions_of_a_sinusoidal_roll():
     assert a["roll_max_rad"] == pytest.approx(A, rel=1e-6)
     assert a["pitch_max_rad"] == pytest.approx(0.05) and a["pitch_p95_rad"] == pytest.approx(0.05)
     assert attitude_excursions(state, 20.0, 30.0)["roll_max_rad"] is None
-
-
-def test_recovery_after_a_belt_start_counts_from_the_ramps_end_past_the_delayed_peak():
-    # A belt ramping up over 0.5 s from t_d pushes the feet a second later: the velocity error
-    # is nil at the ramp's end and peaks 1.5 s after t_d. The recovery is the decay after that
-    # peak, measured from the ramp's end (it was "0.00 s, 0 steps" when measured from t_d).
-    A, tau, band, td, ramp, delay = 0.7, 0.4, 0.15, 2.0, 0.5, 1.5
-
-    def vx(t):
-        return np.where(t >= td + delay, A * np.exp(-(t - td - delay) / tau), 0.0)
-
-    state = _standing_frame(vx, 0.3)
-    d = {"kind": "belt start", "t_s": td, "effective_s": td + ramp, "description": ""}
-    r = recovery_metrics(state, contact_events(state), d, None, RecoveryParams(band_mps=band))
-    expected = (delay - ramp) + tau * np.log(A / band)
-    assert r["recovered"] and r["time_s"] == pytest.approx(expected, abs=0.003)
-    assert r["peak_velocity_error_mps"] == pytest.approx(A, rel=1e-6)
-    # Nothing leaves the band after the disturbance has acted: recovered at once.
-    calm = dict(d, t_s=8.0, effective_s=8.5)
-    assert (
-        recovery_metrics(state, contact_events(state), calm, None, RecoveryParams())["time_s"]
-        == 0.0
-    )
