@@ -17,9 +17,6 @@ from numpy.typing import NDArray
 from fistool.robot.model import RobotModel
 from fistool.sim.mjcf import WORLD_CONTYPE, SimParams
 from fistool.sim.scenario import Board, World
-from fistool.sim.schedules import belt_speeds, scheduled
-
-__all__ = ["belt_speeds", "scheduled"]  # where the world's schedules used to live
 
 FloatArray = NDArray[np.float64]
 BOX_THICKNESS_M = 0.05

@@ -10,7 +10,8 @@ from fistool.robot import load_robot
 from fistool.sim.disturbance import LeashModel, PushSchedule
 from fistool.sim.mjcf import SimParams
 from fistool.sim.scenario import Belt, Board, Leash, Push, SpeedPoint, World
-from fistool.sim.world import add_world, board_ranges, enable_belts, scheduled, surface_at
+from fistool.sim.schedules import scheduled
+from fistool.sim.world import add_world, board_ranges, enable_belts, surface_at
 
 
 def test_schedule_steps_and_ramps():
