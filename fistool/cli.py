@@ -9,6 +9,7 @@ from typing import Any
 
 import click
 
+from fistool.control.kinds import CONTROLLERS
 from fistool.errors import FistoolError
 
 _DISK_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EACCES}
@@ -169,7 +170,7 @@ def run() -> None:
 @click.option(
     "--controller",
     default=None,
-    help="stand | baseline-trot | baseline-walk, overriding the file.",
+    help=f"{' | '.join(CONTROLLERS)}, overriding the file.",
 )
 @click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help="Override a key (dotted).")
 @click.option("--seed", type=int, default=None, help="Seed (sensor noise).")

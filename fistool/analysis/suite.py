@@ -209,7 +209,9 @@ _STOP: Any = None  # in a worker: the suite's stop event (set when the suite is 
 
 def _worker_init(stop: Any) -> None:
     """Suite workers ignore SIGINT but inside a run (whose own handler ends it between ticks),
-    so Ctrl-C never kills a worker mid-write or prints its traceback; the parent stops them."""
+    so Ctrl-C never kills a worker mid-write or prints its traceback; the parent stops them
+    through ``stop``, which a run checks as it goes (a worker still loading its robot when the
+    signal came would otherwise run on)."""
     global _STOP
     _STOP = stop
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -235,7 +237,8 @@ def _run_one(run: SuiteRun, out_dir: str) -> dict[str, Any]:
         res["error"] = "not run: the suite was interrupted"
         return res
     try:
-        lr = run_and_log(**run.scenario_args(), out=log)
+        stop = _STOP.is_set if _STOP is not None else None
+        lr = run_and_log(**run.scenario_args(), out=log, stop_requested=stop)
         if lr.summary.interrupted:
             res["interrupted"] = True
             res["error"] = f"interrupted at {lr.summary.duration_s:.2f} s (its log is kept)"

@@ -29,6 +29,7 @@ from fistool.control.gait import (
     LegStatus,
     StandScheduler,
 )
+from fistool.control.kinds import CONTROLLERS
 from fistool.control.kinematics import Kinematics
 from fistool.control.state import STANCE, SWING, Command, RobotState, yaw_of
 from fistool.control.swing import swing_reference
@@ -37,7 +38,6 @@ from fistool.errors import ParameterError
 from fistool.robot.model import RobotModel
 
 FloatArray = NDArray[np.float64]
-CONTROLLERS = ("stand", "baseline-trot", "baseline-walk", "utility")
 Duration = Annotated[float, Bounds(0.0, 10.0, low_open=True)]  # s: one swing or stance phase
 
 

@@ -75,6 +75,7 @@ def run_and_log(
     progress: Callable[[float, float], None] | None = None,
     viewer: bool = False,
     video: str | None = None,
+    stop_requested: Callable[[], bool] | None = None,
 ) -> LoggedRun:
     """Load, validate and run a scenario, logging every control tick to MCAP.
 
@@ -112,7 +113,9 @@ def run_and_log(
     sink = McapSink(path)
     cb = None if progress is None else (lambda t: progress(t, sc.duration_s))
     try:
-        summary = run.run(sink, cb, viewer=viewer, video=video, meta=meta)
+        summary = run.run(
+            sink, cb, viewer=viewer, video=video, meta=meta, stop_requested=stop_requested
+        )
     except OSError as err:
         # A full or read-only disk mid-run: say where, keep what was flushed.
         raise LogFormatError(

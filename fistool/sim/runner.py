@@ -108,6 +108,9 @@ def prepare_robot(sc: Scenario) -> RobotModel:
     return robot
 
 
+STOP_CHECK_TICKS = 50  # how often a run asks stop_requested() (0.1 s at 500 Hz)
+
+
 class _InterruptFlag:
     """Turns SIGINT and SIGTERM into a flag the run loop checks between ticks (main thread
     only), so Ctrl-C or a job scheduler's kill still ends the run with a finished log.
@@ -273,7 +276,12 @@ class ScenarioRun:
         viewer: bool = False,
         video: str | None = None,
         meta: dict[str, Any] | None = None,
+        stop_requested: Callable[[], bool] | None = None,
     ) -> RunSummary:
+        """Run the scenario, handing each tick to ``sink``. SIGINT or SIGTERM, or
+        ``stop_requested()`` turning true (checked every 0.1 simulated s: a suite's stop
+        event, which a worker still starting up cannot miss as it can a signal), ends the run
+        between ticks with a finished log."""
         sc, m, d, idx = self.sc, self.m, self.d, self.idx
         r = self.robot
         summary = RunSummary(sc.name, r.name, sc.controller.kind, notes=self.notes)
@@ -301,6 +309,8 @@ class ScenarioRun:
         stop = _InterruptFlag()
         try:
             for tick in range(n_ticks):
+                if stop_requested is not None and tick % STOP_CHECK_TICKS == 0 and stop_requested():
+                    stop.raised = True
                 if stop.raised:  # Ctrl-C: end between ticks, never inside a log write
                     summary.interrupted = True
                     break

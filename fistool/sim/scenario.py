@@ -30,7 +30,8 @@ from fistool.config import (
     read_toml,
     set_dotted,
 )
-from fistool.control.controller import CONTROLLERS, ControllerParams
+from fistool.control.controller import ControllerParams
+from fistool.control.kinds import CONTROLLERS
 from fistool.errors import ScenarioError
 from fistool.sim.mjcf import SimParams
 
