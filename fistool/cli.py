@@ -207,7 +207,7 @@ def run_scenario_cmd(
         click.echo(format_scenario_list())
         return
     if not name_or_file:
-        raise click.UsageError("give a scenario name or file (see --list)")
+        raise click.UsageError("give a scenario name or file; --list shows the shipped ones")
     bar = None
     state = {"done": 0}
 
@@ -284,7 +284,8 @@ def analyze_logs_cmd(logs: tuple[str, ...], out: str) -> None:
 
 
 @main.command()
-@click.argument("suite")
+@click.argument("suite", required=False)
+@click.option("--list", "list_", is_flag=True, help="List the shipped suites and exit.")
 @click.option("--out", type=PATH, default=None, help="Report folder [reports/SUITE].")
 @click.option(
     "--override", "override_path", type=PATH, default=None, help="Robot override TOML (every run)."
@@ -292,11 +293,24 @@ def analyze_logs_cmd(logs: tuple[str, ...], out: str) -> None:
 @click.option(
     "--jobs", type=click.IntRange(1, 1024), default=None, help="Parallel runs [number of cores]."
 )
-def report(suite: str, out: str | None, override_path: str | None, jobs: int | None) -> None:
+def report(
+    suite: str | None,
+    list_: bool,
+    out: str | None,
+    override_path: str | None,
+    jobs: int | None,
+) -> None:
     """Run SUITE (a suite name or TOML file), analyse every run, check its expectations.
 
-    Exits with code 1 when any expectation fails (2 for bad input).
+    Exits with code 1 when any expectation fails (2 for bad input, 130 when interrupted).
     """
+    if list_:
+        from fistool.log.record import format_scenario_list
+
+        click.echo(format_scenario_list(suites=True))
+        return
+    if not suite:
+        raise click.UsageError("give a suite name or file; --list shows the shipped suites")
     from fistool.analysis.suite import format_suite, run_suite
 
     def progress(k: int, n: int, name: str, ok: bool) -> None:

@@ -146,12 +146,13 @@ def format_run(run: LoggedRun) -> str:
     return "\n".join(lines)
 
 
-def format_scenario_list() -> str:
-    """``--list``: shipped scenarios, one line each."""
+def format_scenario_list(suites: bool = False) -> str:
+    """``--list``: shipped scenarios (or suites), one line each."""
     from fistool.sim.scenario import list_scenarios
 
-    rows = list_scenarios()
+    rows = list_scenarios(suites)
     if not rows:
-        return "no scenarios found (looked in ./experiments and the source tree's experiments/)"
+        what = "suites" if suites else "scenarios"
+        return f"no {what} found (looked in ./experiments and the source tree's experiments/)"
     w = max(len(n) for n, _ in rows)
     return "\n".join(f"{n:<{w}}  {d}" for n, d in rows)

@@ -330,8 +330,9 @@ def find_scenario(name_or_file: str) -> Path:
     )
 
 
-def list_scenarios() -> list[tuple[str, str]]:
-    """``(name, description)`` of every scenario file found (suites excluded)."""
+def list_scenarios(suites: bool = False) -> list[tuple[str, str]]:
+    """``(name, description)`` of every scenario file found (``suites``: of every suite file
+    instead), the first of a name in :func:`experiments_dirs` order."""
     seen: dict[str, str] = {}
     for d in experiments_dirs():
         for f in sorted(d.glob("*.toml")):
@@ -341,7 +342,7 @@ def list_scenarios() -> list[tuple[str, str]]:
                 data = read_toml(f)
             except ScenarioError:
                 continue
-            if "suite" in data:
+            if ("suite" in data) != suites:
                 continue
             seen[f.stem] = str(data.get("description", ""))
     return sorted(seen.items())

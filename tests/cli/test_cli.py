@@ -128,3 +128,22 @@ def test_click_never_checks_paths_itself() -> None:
     paths = [p for p in params(main) if isinstance(p.type, click.Path)]
     assert len(paths) >= 10
     assert all(not p.type.readable and not p.type.exists for p in paths)
+
+
+def test_the_readmes_lists_are_what_the_cli_lists() -> None:
+    import re
+
+    from fistool import bundled_names
+
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    robots = re.search(r"load as legged robots: ([^)]*)\)", readme)
+    assert robots is not None
+    assert [n.strip() for n in robots.group(1).replace("\n", " ").split(",")] == bundled_names()
+    code, out, _ = run("report", "--list")
+    assert code == 0
+    suites = [line.split()[0] for line in out.splitlines()]
+    listed = re.search(r"shipped suites, one line each \(([^)]*)\)", readme)
+    assert listed is not None
+    assert [n.strip() for n in listed.group(1).replace("\n", " ").split(",")] == suites
+    code, _, err = run("report")
+    assert code == 2 and err.startswith("error: give a suite name or file; --list shows")
