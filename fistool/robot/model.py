@@ -226,15 +226,17 @@ def _sphere_feet(model: pin.Model, text: str) -> list[str]:
         fid = model.getFrameId(name, pin.FrameType.BODY)
         if model.frames[fid].parentJoint not in leaf_joints:
             continue
-        spheres = [c for c in link.iter("collision") if c.find("geometry/sphere") is not None]
+        spheres = [
+            (c, g) for c in link.iter("collision") if (g := c.find("geometry/sphere")) is not None
+        ]
         if len(spheres) != 1:
             continue
-        col = spheres[0]
+        col, sphere = spheres[0]
         org = col.find("origin")
         xyz = np.array(
             [float(v) for v in (org.get("xyz", "0 0 0") if org is not None else "0 0 0").split()]
         )
-        r = float(col.find("geometry/sphere").get("radius", "0"))  # type: ignore[union-attr]
+        r = float(sphere.get("radius", "0"))
         down = data.oMf[fid].rotation.T @ np.array([0.0, 0.0, -1.0])  # world down, link frame
         feet.append(_add_foot_frame(model, name, xyz + r * down))
     return feet

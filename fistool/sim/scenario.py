@@ -419,7 +419,10 @@ def load_scenario(
     try:
         sc = from_dict(Scenario, data, file)
     except ScenarioError as err:
-        raise ScenarioError(_blame(err, file, given), err.key, err.expected) from err
+        where = _source_of(err.key, given) or (
+            err.file if err.file and not err.file.startswith("--") else file
+        )
+        raise ScenarioError(where, err.key, err.expected) from err
     robot_ref = Path(sc.robot)
     if robot_ref.suffix.lower() in (".urdf", ".xml", ".xacro") and not robot_ref.is_absolute():
         sc = replace(sc, robot=str((path.parent / robot_ref).resolve()))
@@ -428,7 +431,7 @@ def load_scenario(
         ov = Path(sc.robot_override)
         from_cli = any(key == "robot_override" for key, _ in given)
         ov = ov.resolve() if from_cli else (path.parent / ov).resolve()
-        check_override_file(ov, _blame(ScenarioError(file, "robot_override", ""), file, given))
+        check_override_file(ov, _source_of("robot_override", given) or file)
         sc = replace(sc, robot_override=str(ov))
     return sc, text, data
 
@@ -444,14 +447,14 @@ def check_override_file(path: Path, source: str) -> None:
         raise ScenarioError(source, "robot_override", str(err)) from err
 
 
-def _blame(err: ScenarioError, file: str, given: list[tuple[str, str]]) -> str:
-    """The input to name for ``err``: the command-line option that set its key, else the file."""
+def _source_of(bad_key: str, given: list[tuple[str, str]]) -> str | None:
+    """The command-line option that set ``bad_key`` (or the table around it), if one did."""
     for key, source in reversed(given):  # the last --set of a key is the one that holds
-        inside = err.key.startswith((f"{key}.", f"{key}["))  # an error in what it set
-        above = key.startswith(f"{err.key}.")  # an error in a table it created or changed
-        if err.key == key or inside or above:
+        inside = bad_key.startswith((f"{key}.", f"{key}["))  # an error in what it set
+        above = key.startswith(f"{bad_key}.")  # an error in a table it created or changed
+        if bad_key == key or inside or above:
             return source
-    return err.file if err.file and not err.file.startswith("--") else file
+    return None
 
 
 def _check_range(key: str, r: tuple[float, float]) -> None:
