@@ -38,16 +38,29 @@ class Surface:
 def board_ranges(
     board: Board, robot: RobotModel, foot_xy: FloatArray
 ) -> tuple[tuple[float, float], tuple[float, float]]:
-    """The board's x and y ranges: explicit, or around the standing feet it lies under."""
+    """The board's x and y ranges: explicit, or around the standing feet it lies under.
+
+    A board laid under legs is padded by ``pad_m`` but stops half-way (fore-aft) to the
+    standing foot of any other leg within its width: the same pad that fits a long robot
+    (anymal_c's fore and hind feet stand 0.6 m apart) would reach under a short one's hind
+    foot (go1's, 0.38 m behind), which would then land on the board and stop cycling.
+    """
     if board.x_range_m is not None and board.y_range_m is not None:
         return board.x_range_m, board.y_range_m
     idx = [robot.leg_names.index(n) for n in board.under_legs]
     pts = foot_xy[idx]
     (px, py) = board.pad_m
-    return (
-        (float(pts[:, 0].min() - px), float(pts[:, 0].max() + px)),
-        (float(pts[:, 1].min() - py), float(pts[:, 1].max() + py)),
-    )
+    x_lo, x_hi = float(pts[:, 0].min() - px), float(pts[:, 0].max() + px)
+    y_lo, y_hi = float(pts[:, 1].min() - py), float(pts[:, 1].max() + py)
+    for k in range(len(foot_xy)):
+        if k in idx or not y_lo <= foot_xy[k, 1] <= y_hi:
+            continue
+        x = float(foot_xy[k, 0])
+        if x < pts[:, 0].min():
+            x_lo = max(x_lo, 0.5 * (x + float(pts[:, 0].min())))
+        elif x > pts[:, 0].max():
+            x_hi = min(x_hi, 0.5 * (x + float(pts[:, 0].max())))
+    return (x_lo, x_hi), (y_lo, y_hi)
 
 
 def add_world(

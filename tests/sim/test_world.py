@@ -59,6 +59,19 @@ def test_boards_lie_under_their_legs_and_win_over_belts(go1):
     assert surfaces[surface_at(surfaces, 0.0, 5.0)].kind == "ground"
 
 
+def test_a_board_under_one_leg_stops_half_way_to_the_next_foot_on_its_side(go1):
+    feet = np.array([[0.19, 0.13], [0.19, -0.13], [-0.19, 0.13], [-0.19, -0.13]])
+    # The split walkway's pad: 0.35 m would reach under LH's foot, 0.38 m behind LF's.
+    xr, yr = board_ranges(Board(under_legs=("LF",), pad_m=(0.35, 0.08)), go1, feet)
+    assert xr == pytest.approx((0.0, 0.54)) and yr == pytest.approx((0.05, 0.21))
+    # Far apart (anymal_c-like), the pad stands; feet of other widths never clip it.
+    far = feet * [2.0, 1.0]
+    xr, _ = board_ranges(Board(under_legs=("LF",), pad_m=(0.35, 0.08)), go1, far)
+    assert xr == pytest.approx((0.03, 0.73))
+    xr, _ = board_ranges(Board(under_legs=("LF",), pad_m=(0.35, 0.01)), go1, feet * [1.0, 0.0])
+    assert xr == pytest.approx((0.0, 0.54))  # all feet on one line: LH still clips it
+
+
 def test_push_forces_integrate_to_the_impulse_in_the_heading_frame():
     dt = 0.002
     sched = PushSchedule((Push(t_s=1.0, impulse_Ns=(6.0, 0.0, 0.0), duration_s=0.2),), dt, 12.0)
