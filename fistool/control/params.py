@@ -107,7 +107,8 @@ class UtilityParams:
             With volumes, k copies of a set have k^3 times its measure rather than k^2, so the
             same thresholds sit later in a stance: on go1 a leg at U = 0.15 has U* 0.52-0.70 with
             three legs down (0.32-0.56 with areas), which puts the paper's U*_bar of 0.6-0.8
-            inside the range where layer 2 decides.
+            inside the range where layer 2 decides. So 3 is the default for every experiment;
+            2 is the ablation (``experiments/gait-grid.toml`` runs both).
         fis_nodes: nodes per leg of the FIS tables built at start-up.
         fis_nodes_3d: nodes per leg of the 3D tables when ``utility_dims`` is 3 (their
             mixed-volume tensor grows as (legs x nodes)^3; U is interpolated between nodes).
@@ -120,6 +121,10 @@ class UtilityParams:
         direction_hysteresis_mps: the sweep direction switches beyond +- this speed.
         speed_filter_hz: cut-off of the low-pass on the body's speed over its feet (the FIS
             wants the average speed over a stance, not its within-stride oscillation).
+        attitude_gain: the attitude term of swing onset (:mod:`fistool.control.utility`): a
+            leg's ``U_bar`` moves by this times the fore-aft distance (m) by which the support
+            left would miss the CoM at mid-swing, in units of the leg's own U per metre of
+            stance (1 cancels the miss in one step; 0 is the paper's onset rule).
         recovery: place feet by the push-recovery rule (else nominal touchdown only).
         recovery_margin_frac: required distance of the recovery impulse inside the FIS, as a
             fraction of the weight impulse ``m g T_h``.
@@ -139,10 +144,11 @@ class UtilityParams:
     touchdown_ratio: Positive = 0.5
     touchdown_ratio_hind: Positive | None = None
     workspace_margin_frac: Fraction = 0.08
-    utility_dims: int = 2
+    utility_dims: int = 3
     fis_nodes: Annotated[int, Bounds(5, 200)] = 30
     fis_nodes_3d: Annotated[int, Bounds(5, 25)] = 16
     sweep_limit_frac: Positive | None = None
+    attitude_gain: NonNegative = 1.0
     min_speed_mps: Positive = 0.05
     direction_hysteresis_mps: NonNegative = 0.15
     speed_filter_hz: Positive = 0.5

@@ -4,11 +4,35 @@ A leg lifts off because its impulse capability says so, and lands where the impu
 ratio says, or where the recovery impulse fits the combined FIS:
 
 Swing onset, the four layers of Sec. III-B, for each stance leg every tick:
-  1. ``U < U_bar``: its remaining impulse capability has run low (eq. 7);
+  1. ``U < U_bar``: its remaining impulse capability has run low (eq. 7), ``U_bar`` moved by
+     the attitude term below;
   2. ``U* < U*_bar``: the other stance legs can do without it (eq. 6);
   3. it stays in stance while a neighbouring leg swings (footnote 4);
   4. a foot within ``workspace_margin_m`` of its sweep limit makes its swinging neighbours
      plant, then swings itself, whatever 1-2 say.
+
+The attitude term (footnote 5, Sec. V: a leg may lift when the legs left can hold the body's
+attitude). Lifting leg k leaves the other stance feet to carry the body over the swing, less
+k's partners: the legs that landed with it (within ``TOGETHER_FRAC`` of a swing time) and are
+not its neighbours, which lift with it as one support (a trot's diagonal pair, a tripod).
+Where the body's heading line through the CoM crosses the support left (the segment of a
+diagonal pair, the polygon of three or more feet), predicted at mid-swing with the feet moving
+at the body's speed over them, gives the fore-aft distance ``e`` by which it misses the CoM (0
+when it holds the CoM; :func:`_support_miss`). The gravity moment ``m g e`` is what a line
+support cannot resist, and ``e`` only grows while k waits, so k's ``U_bar`` moves by
+``attitude_gain e (1 - U) / (x_touchdown - x)`` (``e`` in units of k's own U per metre of its
+stance so far; gain 1 cancels the miss in one step), within ``[0, (1 + U_bar) / 2]``: up when
+the support left would trail the CoM (k lifts sooner), down when it would lead (k waits). It
+moves up only for the most spent support (no stance leg outside k's partners has a lower U): a
+fresher pair lifting first leaves the spent one to carry the swing. A partner of a leg that
+has just lifted follows it past layer 2, which decided for both.
+
+Why: without the term the onset rule has no preferred phase between legs, only bounds. A
+trot's diagonal pairs drift until the neighbour rule holds one pair, and lock one swing apart
+with the pair left in stance late in its own stance (go1 on a 0.3 m/s belt: pair offset 0.26 of
+a cycle, |roll| p95 0.26 rad against 0.06 for the clocked trot; 0.50 and 0.03 rad with it).
+From a square stance, where all four feet lose utility together, it lifts the first diagonal
+pair early, before the pair left trails the CoM.
 
 Touchdown (Sec. III-A): the foot x (relative to the hip) where the braking/propelling ratio of
 the FIS equals ``touchdown_ratio`` (forward-movement FIS when the body moves forward over its
@@ -49,6 +73,9 @@ from fistool.robot.model import RobotModel
 
 FloatArray = NDArray[np.float64]
 GRAVITY = 9.81
+# Legs whose touchdowns lie within this fraction of a swing time of each other landed together
+# (a trot's diagonal pair lands within a few ms; a walk's legs a quarter cycle apart).
+TOGETHER_FRAC = 0.3
 # Rule codes logged per leg each tick.
 RULE_NONE, RULE_UTILITY_HIGH, RULE_MARGINAL_HIGH, RULE_NEIGHBOUR, RULE_SWING, RULE_WORKSPACE = (
     range(6)
@@ -67,7 +94,7 @@ RULE_NAMES = (
 # Parameters (float):
 P_U_BAR, P_US_BAR, P_MIN_SPEED, P_HYST, P_FILTER_HZ, P_HALF_WIDTH, P_SWING_TIME = range(7)
 P_RECOVERY, P_REC_MARGIN, P_MAX_HORIZON, P_CP_GAIN, P_SAG_GAIN = range(7, 12)
-P_STEP_IN, P_STEP_OUT, P_MASS, P_HEIGHT = range(12, 16)
+P_STEP_IN, P_STEP_OUT, P_MASS, P_HEIGHT, P_ATT_GAIN = range(12, 17)
 # Scalar state (float): filtered speed, last tick time (NaN before the first), sweep direction,
 # FIS time scale of the first leg, heading cos/sin.
 S_V_REL, S_T_LAST, S_DIRECTION, S_DT, S_COS, S_SIN = range(6)
@@ -107,6 +134,96 @@ def _utilities(
 
 
 @numba.njit(cache=True)
+def _support_miss(
+    partner: NDArray[np.bool_],
+    stance: NDArray[np.bool_],
+    foot_pos: FloatArray,
+    com: FloatArray,
+    c: float,
+    sn: float,
+    shift: float,
+) -> float:
+    """Fore-aft distance (m, along the heading ``(c, sn)``) by which the support left by a
+    lifting leg misses the CoM: the stance feet except its ``partner`` legs (itself and the legs
+    that will lift with it: see :func:`_partners`), each moved by ``-shift`` along the
+    heading. The
+    heading line through the CoM crosses their convex hull in ``[s_lo, s_hi]``; the result is
+    ``-s_hi`` if that lies behind the CoM (> 0), ``-s_lo`` if ahead (< 0), 0 if it holds the CoM
+    or the line misses the hull (a lateral miss no timing can mend)."""
+    n = foot_pos.shape[0]
+    s_lo, s_hi = math.inf, -math.inf
+    for i in range(n):
+        if not stance[i] or partner[i]:
+            continue
+        dx, dy = foot_pos[i, 0] - com[0], foot_pos[i, 1] - com[1]
+        si, li = c * dx + sn * dy - shift, -sn * dx + c * dy
+        if li == 0.0:
+            s_lo, s_hi = min(s_lo, si), max(s_hi, si)
+        for j in range(i + 1, n):
+            if not stance[j] or partner[j]:
+                continue
+            ex, ey = foot_pos[j, 0] - com[0], foot_pos[j, 1] - com[1]
+            sj, lj = c * ex + sn * ey - shift, -sn * ex + c * ey
+            if li * lj < 0.0:  # the segment crosses the heading line
+                s = si + (sj - si) * li / (li - lj)
+                s_lo, s_hi = min(s_lo, s), max(s_hi, s)
+    if s_hi < s_lo or (s_lo <= 0.0 <= s_hi):
+        return 0.0
+    return -s_hi if s_hi < 0.0 else -s_lo
+
+
+@numba.njit(cache=True)
+def _partners(
+    since_s: FloatArray, neighbours: NDArray[np.int64], together_s: float
+) -> NDArray[np.bool_]:
+    """``(n, n)``: legs j that share leg k's stance: landed within ``together_s`` of it and not
+    its neighbours (which layer 3 keeps from swinging with it): a trot's diagonal pair, a
+    hexapod's tripod. Each leg is its own partner."""
+    n = len(since_s)
+    out = np.zeros((n, n), dtype=np.bool_)
+    for k in range(n):
+        for j in range(n):
+            out[k, j] = abs(since_s[j] - since_s[k]) < together_s
+        for j in neighbours[k]:
+            if j >= 0:
+                out[k, j] = False
+        out[k, k] = True
+    return out
+
+
+@numba.njit(cache=True)
+def _splits(
+    k: int,
+    partner: NDArray[np.bool_],
+    stance: NDArray[np.bool_],
+    mask: NDArray[np.bool_],
+    tl: NDArray[np.int64],
+    us_bar: float,
+    dims: int,
+    C2: FloatArray,
+    C3: FloatArray,
+    x0t: FloatArray,
+    deltat: FloatArray,
+    N: int,
+    xt: FloatArray,
+    tdt: FloatArray,
+    dirs: NDArray[np.int64],
+    dtt: FloatArray,
+    Ut: FloatArray,
+    Ust: FloatArray,
+) -> bool:
+    """Whether a partner of leg k in stance would have ``U* >= us_bar`` once k swings (U and
+    U* of the stance set without k, into ``Ut, Ust``; ``mask`` is restored)."""
+    mask[tl[k]] = False
+    _utilities(dims, C2, C3, x0t, deltat, N, mask, xt, tdt, dirs, dtt, Ut, Ust)
+    mask[tl[k]] = True
+    for j in range(len(tl)):
+        if j != k and stance[j] and partner[k, j] and not Ust[tl[j]] < us_bar:
+            return True
+    return False
+
+
+@numba.njit(cache=True)
 def _liftoffs_tick(
     dims: int,
     C: FloatArray,
@@ -127,11 +244,14 @@ def _liftoffs_tick(
     x: FloatArray,
     U: FloatArray,
     Us: FloatArray,
+    u_bar_k: FloatArray,
+    miss: FloatArray,
     rule: NDArray[np.int64],
     plants: NDArray[np.bool_],
     swing_dir: NDArray[np.int64],
     t: float,
     R: FloatArray,
+    com: FloatArray,
     foot_pos: FloatArray,
     hip_pos: FloatArray,
     base_vel: FloatArray,
@@ -191,6 +311,11 @@ def _liftoffs_tick(
         U[k], Us[k] = Ut[tl[k]], Ust[tl[k]]
 
     u_bar = prm[P_U_BAR]
+    gain = prm[P_ATT_GAIN]
+    shift = st[S_V_REL] * 0.5 * prm[P_SWING_TIME]  # feet over the body until mid-swing
+    sgn = 1.0 if direction == 0 else -1.0
+    together = TOGETHER_FRAC * prm[P_SWING_TIME]
+    partner = _partners(since_ref, neighbours, together)  # by their last touchdowns
     swinging = np.empty(n, dtype=np.bool_)
     near = np.empty(n, dtype=np.bool_)
     key = np.empty(n)
@@ -218,6 +343,7 @@ def _liftoffs_tick(
     for k in order:
         if not stance[k]:
             rule[k] = RULE_SWING
+            u_bar_k[k], miss[k] = math.nan, math.nan
             continue
         busy = False
         for j in neighbours[k]:
@@ -225,6 +351,7 @@ def _liftoffs_tick(
                 busy = True
         if near[k]:
             rule[k] = RULE_WORKSPACE
+            u_bar_k[k], miss[k] = math.nan, math.nan
             if busy:
                 # Plant the neighbours that are past mid-swing (landing near their target); one
                 # that has just lifted finishes its swing (else all legs thrash).
@@ -238,12 +365,35 @@ def _liftoffs_tick(
             stance[k] = False
             mask[tl[k]] = False
             continue
-        if not U[k] < u_bar:
+        # The attitude term: U_bar moved by how far the support left would miss the CoM.
+        e = _support_miss(partner[k], stance, foot_pos, com, c, sn, shift)
+        miss[k] = e
+        ub = u_bar
+        span = abs(td_x[k] - x[k])
+        if gain > 0.0 and span > 1e-3 and U[k] < 1.0:
+            ub = u_bar + gain * sgn * e * (1.0 - U[k]) / span
+            ub = min(max(ub, 0.0), 0.5 * (1.0 + u_bar))
+            if ub > u_bar:
+                # Sooner only for the most spent support: a fresher leg that lifts ahead of a
+                # spent one leaves the spent one to carry the swing.
+                for j in range(n):
+                    if stance[j] and not partner[k, j] and U[j] < U[k]:
+                        ub = u_bar
+                        break
+        u_bar_k[k] = ub
+        early = not U[k] < u_bar  # lifts only by the attitude term
+        if not U[k] < ub:
             rule[k] = RULE_UTILITY_HIGH
         elif not Us[k] < prm[P_US_BAR]:
             rule[k] = RULE_MARGINAL_HIGH
         elif busy:
             rule[k] = RULE_NEIGHBOUR
+        elif early and _splits(k, partner, stance, mask, tl, prm[P_US_BAR], dims, C, C3, x0t,
+                               deltat, N, xt, tdt, dirs, dtt, Ut, Ust):  # fmt: skip
+            # Layer 2 would hold a partner once k is gone: lifting k early splits the pair
+            # it was to lift; it waits for U_bar, and layer 2 decides as in the paper.
+            rule[k] = RULE_UTILITY_HIGH
+            u_bar_k[k] = u_bar
         else:
             rule[k] = RULE_SWING
             out[n_out] = k
@@ -254,7 +404,7 @@ def _liftoffs_tick(
             stance[k] = False
             pending = False
             for j in range(n):
-                if stance[j] and U[j] < u_bar:
+                if stance[j] and U[j] < 0.5 * (1.0 + u_bar):
                     pending = True
             if pending:  # only worth a new query if another leg might lift this tick
                 mask[tl[k]] = False
@@ -584,6 +734,7 @@ class UtilityScheduler:
                 p.lateral_step_out_frac,
                 self.mass,
                 self.h,
+                p.attitude_gain,
             ]
         )
         # State.
@@ -593,6 +744,8 @@ class UtilityScheduler:
         self.x = np.zeros(n)
         self.U = np.full(n, math.nan)
         self.Us = np.full(n, math.nan)
+        self.u_bar_k = np.full(n, math.nan)  # each leg's U_bar after the attitude term
+        self.miss = np.full(n, math.nan)  # support's fore-aft miss of the CoM if it lifted, m
         self.rule = np.full(n, RULE_NONE, dtype=np.int64)
         self._plants = np.zeros(n, dtype=np.bool_)
         self._swing_dir = np.full(n, -1, dtype=np.int64)
@@ -656,8 +809,8 @@ class UtilityScheduler:
         n_out = _liftoffs_tick(
             self._dims_u, self._C2, self._C3, self._x0u, self._deltau, self._Nu, self.tl, self.x_min, self.x_max,
             self.margin_x, self.delta, self.neighbours, self._prm, self._st, self._since,
-            self.td_x, self.x, self.U, self.Us, self.rule, self._plants, self._swing_dir,
-            s.t_s, kin.R, kin.foot_pos, kin.hip_pos, s.base_lin_vel, ctx.surface_vel,
+            self.td_x, self.x, self.U, self.Us, self.u_bar_k, self.miss, self.rule,
+            self._plants, self._swing_dir, s.t_s, kin.R, kin.com, kin.foot_pos, kin.hip_pos, s.base_lin_vel, ctx.surface_vel,
             swing, landed, since, self._out,
         )  # fmt: skip
         return self._out[:n_out].tolist()
@@ -683,7 +836,10 @@ class UtilityScheduler:
 
     def terms(self) -> dict[str, object]:
         legs = {}
-        U, Us, rule, x, td = (a.tolist() for a in (self.U, self.Us, self.rule, self.x, self.td_x))
+        U, Us, rule, x, td, ub, miss = (
+            a.tolist()
+            for a in (self.U, self.Us, self.rule, self.x, self.td_x, self.u_bar_k, self.miss)
+        )
         # Always the same shape (NaN where undefined), so the log reads as fixed columns.
         for k, name in enumerate(self.robot.leg_names):
             rec = self.recovery_record(k)
@@ -691,6 +847,8 @@ class UtilityScheduler:
             legs[name] = {
                 "utility": U[k],
                 "marginal_utility": Us[k],
+                "utility_threshold": ub[k],
+                "support_miss_m": miss[k],
                 "rule": rule[k],
                 "x_hip": x[k],
                 "touchdown_ref_x": td[k],

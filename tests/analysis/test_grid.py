@@ -172,9 +172,14 @@ def test_the_shipped_grids_expand_to_their_documented_runs() -> None:
     assert set(plan.grid_of.values()) == {"walking 0.3 m/s", "standing"}
     plan = load_suite("gait-grid")
     assert sorted(r.name for r in plan.runs) == sorted(
-        [f"mu{m}-go1" for m in (0.55, 0.6, 0.65, 0.7, 0.75, 0.8)]
+        [f"mu{m}-go1" for m in (0.6, 0.65, 0.7, 0.75, 0.8)]
+        + ["mu0.6-go1-paper-onset", "mu0.7-go1-paper-onset"]
         + ["mu0.6-go1-areas", "mu0.8-go1-areas"]
         + [f"mu{m}-anymal_c" for m in (0.6, 0.7, 0.8)]
     )
     three_beat = {r.name for r in plan.runs if any("three-beat" in e for e in r.expect)}
-    assert three_beat == {"mu0.55-go1", "mu0.6-go1"}
+    assert three_beat == {"mu0.6-go1-paper-onset"}
+    assert {r.name for r in plan.runs if "controller.utility.attitude_gain=0.0" in r.set} == {
+        "mu0.6-go1-paper-onset",
+        "mu0.7-go1-paper-onset",
+    }

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from types import SimpleNamespace
 
 import numpy as np
@@ -16,11 +17,17 @@ from fistool.control.utility import (
     RULE_UTILITY_HIGH,
     UtilityParams,
     UtilityScheduler,
+    _partners,
+    _support_miss,
 )
 from fistool.errors import ParameterError
 from fistool.fis import FISParams, FISQuery, precompute
 from fistool.fis.sets import BACKWARD, FORWARD
 from fistool.robot import load_robot
+
+# The layers on the 2D tables (areas): they do not depend on the measure, and the default
+# model's 3D tables take seconds to build.
+Params2 = functools.partial(UtilityParams, utility_dims=2)
 
 
 @pytest.fixture(scope="module")
@@ -42,6 +49,7 @@ def _ctx(robot, foot_x, modes=None, v=(0.3, 0.0), t=1.0, since=None, surface=(0.
         R=np.eye(3),
         foot_pos=feet,
         hip_pos=hips,
+        com=np.zeros(3),
         robot=robot,
     )
     state = RobotState(
@@ -84,14 +92,14 @@ def _settle(sched, ctx_fn, n=200):
 
 def test_standing_still_never_steps(go1):
     robot, tables = go1
-    s = UtilityScheduler(robot, tables, UtilityParams(), 0.25)
+    s = UtilityScheduler(robot, tables, Params2(), 0.25)
     out, _ = _settle(s, lambda t: _ctx(robot, np.zeros(4), v=(0.0, 0.0), t=t))
     assert out == [] and all(u == pytest.approx(1.0) for u in s.U)
 
 
 def test_low_utility_lifts_a_diagonal_pair_never_neighbours(go1):
     robot, tables = go1
-    s = UtilityScheduler(robot, tables, UtilityParams(), 0.25)
+    s = UtilityScheduler(robot, tables, Params2(), 0.25)
     td = s.td_nominal[FORWARD][0]
     s._since[:] = 0.0  # touchdowns already seen at the nominal position
     s.td_x[:] = td
@@ -105,7 +113,7 @@ def test_low_utility_lifts_a_diagonal_pair_never_neighbours(go1):
 
 def test_high_utility_and_marginal_utility_keep_legs_in_stance(go1):
     robot, tables = go1
-    s = UtilityScheduler(robot, tables, UtilityParams(marginal_utility_threshold=0.7), 0.25)
+    s = UtilityScheduler(robot, tables, Params2(marginal_utility_threshold=0.7), 0.25)
     td = s.td_nominal[FORWARD][0]
     s._since[:] = 0.0
     s.td_x[:] = td
@@ -119,7 +127,7 @@ def test_high_utility_and_marginal_utility_keep_legs_in_stance(go1):
 
 def test_workspace_limit_plants_neighbours_past_mid_swing(go1):
     robot, tables = go1
-    s = UtilityScheduler(robot, tables, UtilityParams(), 0.25)
+    s = UtilityScheduler(robot, tables, Params2(), 0.25)
     s._since[:] = 0.0
     s.td_x[:] = 0.1
     x = np.array([s.x_min[0] + 0.005, 0.0, 0.0, 0.0])  # LF at its rear limit
@@ -132,7 +140,7 @@ def test_workspace_limit_plants_neighbours_past_mid_swing(go1):
 
 def test_a_stance_foot_not_yet_on_the_ground_is_no_support(go1):
     robot, tables = go1
-    s = UtilityScheduler(robot, tables, UtilityParams(), 0.25)
+    s = UtilityScheduler(robot, tables, Params2(), 0.25)
     td = s.td_nominal[FORWARD][0]
     s._since[:] = 0.0
     s.td_x[:] = td
@@ -152,7 +160,7 @@ def test_a_stance_foot_not_yet_on_the_ground_is_no_support(go1):
 
 def test_the_capture_point_step_never_crosses_the_legs(go1):
     robot, tables = go1
-    p = UtilityParams(recovery=False, lateral_step_in_frac=0.5, lateral_step_out_frac=1.0)
+    p = Params2(recovery=False, lateral_step_in_frac=0.5, lateral_step_out_frac=1.0)
     s = UtilityScheduler(robot, tables, p, 0.25)
     modes = [SWING, STANCE, STANCE, SWING]
     hip_y = [leg.hip_base[1] for leg in robot.legs]
@@ -173,7 +181,7 @@ def test_the_capture_point_step_never_crosses_the_legs(go1):
 
 def test_touchdown_follows_the_ratio_and_the_direction(go1):
     robot, tables = go1
-    pure = UtilityParams(recovery=False, sagittal_feedback_gain=0.0)  # the paper's pure rule
+    pure = Params2(recovery=False, sagittal_feedback_gain=0.0)  # the paper's pure rule
     s = UtilityScheduler(robot, tables, pure, 0.25)
     _settle(s, lambda t: _ctx(robot, np.zeros(4), v=(0.4, 0.0), t=t))
     ctx = _ctx(
@@ -208,7 +216,7 @@ def test_hind_legs_take_their_own_touchdown_ratio(go1):
     from fistool.fis.utility import touchdown_position
 
     robot, tables = go1
-    s = UtilityScheduler(robot, tables, UtilityParams(touchdown_ratio_hind=0.3), 0.25)
+    s = UtilityScheduler(robot, tables, Params2(touchdown_ratio_hind=0.3), 0.25)
     for k, leg in enumerate(robot.leg_names):
         r = 0.3 if leg.endswith("H") else 0.5
         assert s.touchdown_ratio[k] == r
@@ -216,13 +224,13 @@ def test_hind_legs_take_their_own_touchdown_ratio(go1):
             assert s.td_nominal[d][k] == pytest.approx(touchdown_position(tables, leg, r, d))
     lf, lh = robot.leg_names.index("LF"), robot.leg_names.index("LH")
     assert s.td_nominal[FORWARD][lh] < s.td_nominal[FORWARD][lf]  # less braking asked: further back
-    same = UtilityScheduler(robot, tables, UtilityParams(), 0.25)
+    same = UtilityScheduler(robot, tables, Params2(), 0.25)
     assert same.td_nominal[FORWARD][lh] == pytest.approx(same.td_nominal[FORWARD][lf])
 
 
 def test_push_recovery_moves_the_foot_to_make_the_impulse_feasible(go1):
     robot, tables = go1
-    s = UtilityScheduler(robot, tables, UtilityParams(), 0.25)
+    s = UtilityScheduler(robot, tables, Params2(), 0.25)
     _settle(s, lambda t: _ctx(robot, np.zeros(4), v=(0.3, 0.0), t=t))
     s.td_x[:] = 0.1
     modes = [SWING, STANCE, STANCE, SWING]
@@ -289,7 +297,7 @@ def test_the_compiled_kernels_decide_as_their_python_source(go1, monkeypatch):
         )
 
     def run():
-        s = UtilityScheduler(robot, tables, UtilityParams(), 0.25)
+        s = UtilityScheduler(robot, tables, Params2(), 0.25)
         out = []
         for x, modes, v, t, since in ticks:
             c = _ctx(robot, x, modes=modes, v=v, t=t, since=since)
@@ -316,9 +324,9 @@ def test_a_threshold_above_the_robots_u_star_band_is_reported(go1):
     # 1 - (2/3)^2 = 0.556 while the other two are not past U_bar, so U*_bar 0.7 holds it there
     # only when they are, and the user is told.
     robot, tables = go1
-    high = UtilityScheduler(robot, tables, UtilityParams(marginal_utility_threshold=0.7), 0.25)
+    high = UtilityScheduler(robot, tables, Params2(marginal_utility_threshold=0.7), 0.25)
     assert len(high.notes) == 1 and "0.56" in high.notes[0] and "go1" in high.notes[0]
-    low = UtilityScheduler(robot, tables, UtilityParams(marginal_utility_threshold=0.5), 0.25)
+    low = UtilityScheduler(robot, tables, Params2(marginal_utility_threshold=0.5), 0.25)
     assert low.notes == []
 
 
@@ -370,3 +378,93 @@ def test_3d_utilities_need_their_tables(go1, go1_3d):  # type: ignore[no-untyped
         UtilityScheduler(robot, tables, UtilityParams(utility_dims=2), 0.25, go1_3d)
     with pytest.raises(ParameterError, match="utility_dims"):
         UtilityParams(utility_dims=4)
+
+
+def _miss(feet, k=None, since=None, heading=0.0, shift=0.0, together=0.05):
+    """``_support_miss`` for feet given in the heading frame (rotated by ``heading`` into the
+    world), leg ``k`` lifting (none of them without ``k``), no neighbours."""
+    n = len(feet)
+    since = np.array(since if since is not None else range(n), dtype=float)
+    partner = _partners(since, np.full((n, 1), -1), together)
+    partner = partner[k] if k is not None else np.zeros(n, dtype=bool)
+    feet = np.array([[x, y, 0.0] for x, y in feet])
+    c, s = np.cos(heading), np.sin(heading)
+    R = np.array([[c, -s], [s, c]])
+    feet[:, :2] = feet[:, :2] @ R.T
+    return _support_miss(partner, np.ones(n, dtype=bool), feet, np.zeros(3), c, s, shift)
+
+
+@pytest.mark.parametrize("heading", [0.0, 0.7, -2.0])
+def test_support_miss_of_a_diagonal_pair_is_where_its_line_crosses_the_heading(heading):
+    # LF and RH 0.2 m fore/aft, 0.1 m to the side: the line passes through the CoM.
+    pair = [(0.2, 0.1), (-0.2, -0.1)]
+    assert _miss(pair, heading=heading) == pytest.approx(0.0, abs=1e-12)
+    # Both feet 0.05 m back: the support trails the CoM by 0.05 m (lift sooner: > 0) ...
+    assert _miss([(0.15, 0.1), (-0.25, -0.1)], heading=heading) == pytest.approx(0.05)
+    # ... and as much by the feet moving 0.05 m back until mid-swing.
+    assert _miss(pair, heading=heading, shift=0.05) == pytest.approx(0.05)
+    # Feet ahead: the support leads (wait: < 0); skewed pair: its crossing, not its centroid.
+    assert _miss([(0.3, 0.1), (-0.1, -0.1)], heading=heading) == pytest.approx(-0.1)
+    assert _miss([(0.3, 0.1), (-0.2, -0.3)], heading=heading) == pytest.approx(
+        -(0.3 - 0.5 * 0.1 / 0.4)
+    )
+
+
+def test_support_miss_zero_when_the_support_holds_the_com_or_timing_cannot_help():
+    # A triangle around the CoM; the same triangle 0.3 m back misses it by its front edge.
+    tri = [(0.2, 0.1), (-0.2, 0.1), (0.0, -0.2)]
+    assert _miss(tri) == 0.0
+    back = [(x - 0.3, y) for x, y in tri]
+    # The heading line crosses the edges from (-0.1, 0.1) and (-0.5, 0.1) to (-0.3, -0.2):
+    # at s = -0.1 - 0.2 * 0.1 / 0.3 and at -0.5 + 0.2 * 0.1 / 0.3; the nearer is the front one.
+    assert _miss(back) == pytest.approx(0.1 + 0.2 / 3)
+    # Both feet on one side (a pace's support): no fore-aft timing brings it under the CoM.
+    assert _miss([(0.2, 0.1), (-0.2, 0.1)]) == 0.0
+    assert _miss([(0.2, 0.1)]) == 0.0
+
+
+def test_support_miss_leaves_out_the_leg_and_the_legs_that_landed_with_it():
+    # Four feet of a trot; LF (k = 0) and RH (3) landed together at t = 0, RF and LH at 0.3 s.
+    feet = [(0.1, 0.1), (0.1, -0.1), (-0.3, 0.1), (-0.3, -0.1)]
+    since = [0.0, 0.3, 0.3, 0.0]
+    # Left are RF (0.1, -0.1) and LH (-0.3, 0.1): their line crosses the heading at s = -0.1.
+    assert _miss(feet, k=0, since=since) == pytest.approx(0.1)
+    # With all four counted as one landing, nothing is left to miss the CoM.
+    assert _miss(feet, k=0, since=[0.0] * 4) == 0.0
+
+
+def _trot(robot, s, lf_rh_x, rf_lh_x):
+    """A trot with four feet down: LF and RH landed at t = 0 (the nominal touchdown) and are
+    now at ``lf_rh_x`` relative to their hips, RF and LH landed at t = 0.4 s, now at
+    ``rf_lh_x``; the body at 0.3 m/s."""
+    since = [0.0, 0.4, 0.4, 0.0]
+    s._since[:] = since
+    s.td_x[:] = s.td_nominal[FORWARD][0]
+    x = np.array([lf_rh_x, rf_lh_x, rf_lh_x, lf_rh_x])
+    return _settle(s, lambda t: _ctx(robot, x, t=1.0 + t, since=since))[0]
+
+
+def test_attitude_term_lifts_sooner_when_the_support_left_would_trail(go1):
+    robot, tables = go1
+    paper = UtilityScheduler(robot, tables, Params2(attitude_gain=0.0), 0.25)
+    att = UtilityScheduler(robot, tables, Params2(), 0.25)
+    assert _trot(robot, paper, -0.1, -0.03) == []
+    assert paper.U[0] > 0.15 and paper.rule[0] == RULE_UTILITY_HIGH
+    # RF and LH, left in stance, would trail the CoM at mid-swing by 0.03 m + 0.3 m/s x
+    # 0.125 s: LF's U_bar rises past its U, and the diagonal pair lifts now.
+    assert sorted(_trot(robot, att, -0.1, -0.03)) == [0, 3]
+    assert att.miss[0] == pytest.approx(0.03 + 0.3 * 0.125, abs=2e-3)
+    assert att.u_bar_k[0] > att.U[0] == pytest.approx(paper.U[0])
+
+
+def test_attitude_term_waits_when_the_support_left_would_lead(go1):
+    robot, tables = go1
+    s = UtilityScheduler(robot, tables, Params2(), 0.25)
+    td = s.td_nominal[FORWARD][0]
+    # LF and RH spent (U < U_bar), RF and LH just landed 0.12 m ahead of their hips.
+    s._since[:] = [0.0, 0.4, 0.4, 0.0]
+    s.td_x[:] = td
+    x = np.array([-0.2, 0.12, 0.12, -0.2])
+    _settle(s, lambda t: _ctx(robot, x, t=1.0 + t, since=[0.0, 0.4, 0.4, 0.0]))
+    assert s.U[0] < 0.15 and s.miss[0] < 0 and s.u_bar_k[0] < s.U[0]
+    assert s.rule[0] == RULE_UTILITY_HIGH

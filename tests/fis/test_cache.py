@@ -82,5 +82,10 @@ def test_a_utility_run_says_whether_its_tables_were_built_or_loaded(cache):
     sc, _, _ = load_scenario("stand", ["controller.kind=utility", "duration_s=0.1"], robot="a1")
     first = [n for n in ScenarioRun(sc).notes if n.startswith("FIS tables")]
     second = [n for n in ScenarioRun(sc).notes if n.startswith("FIS tables")]
-    assert len(first) == 1 and "built in" in first[0]
-    assert len(second) == 1 and "loaded from the cache" in second[0]
+    # The 2D tables (touchdown, recovery) and the default model's 3D ones (U, U*).
+    assert [n.split(":")[0] for n in first] == [
+        "FIS tables (2D, 30 nodes)",
+        "FIS tables (3D, 16 nodes)",
+    ]
+    assert all("built in" in n for n in first)
+    assert len(second) == 2 and all("loaded from the cache" in n for n in second)

@@ -160,8 +160,12 @@ def test_utility_controller_walks_in_place_on_a_treadmill():
     # Clock-free: a leg lifts off when its utility has run low, not on a schedule.
     onsets = np.flatnonzero(np.diff(swing) > 0) + 1  # the ticks the swings began
     assert len(onsets) >= 4
-    # Each onset: utility run low (layer 1), or the workspace limit (layer 4, rule 5).
-    assert all(u[i] < 0.15 or sink.records[i]["ctrl"]["legs"]["LF"]["rule"] == 5 for i in onsets)
+    # Each onset: utility run low (layer 1, below U_bar as the attitude term moved it), or
+    # the workspace limit (layer 4, rule 5).
+    ub = _series(sink, lambda r: r["ctrl"]["legs"]["LF"]["utility_threshold"])
+    rule = _series(sink, lambda r: r["ctrl"]["legs"]["LF"]["rule"])
+    assert all(u[i] < ub[i] or rule[i] == 5 for i in onsets)
+    assert all(0.0 <= ub[i] <= 0.575 for i in onsets if rule[i] != 5)
 
 
 def test_utility_controller_keeps_the_board_leg_still_on_a_split_walkway():
@@ -172,13 +176,15 @@ def test_utility_controller_keeps_the_board_leg_still_on_a_split_walkway():
 
 
 @pytest.mark.parametrize(
-    ("threshold", "gait_slow"), [(0.6, "three-beat"), (0.7, "trot")], ids=["mu60", "mu70"]
+    ("attitude_gain", "gait_slow"), [(0.0, "three-beat"), (1.0, "trot")], ids=["paper", "attitude"]
 )
-def test_gait_emerges_from_the_marginal_utility_threshold_and_speed(tmp_path, threshold, gait_slow):
-    """Fig. 5's direction on go1 with U and U* from 3D volumes, at the paper's thresholds: both
-    trot at 0.6 m/s; back at 0.3 m/s U*_bar 0.6 holds a diagonal partner (three beats, the
-    paper's "half-trot") and 0.7 lets the pair go together (trot). Nothing in the controller
-    names a gait."""
+def test_the_gait_at_low_marginal_utility_threshold_and_the_attitude_term(
+    tmp_path, attitude_gain, gait_slow
+):
+    """go1 at U*_bar 0.6 (volumes): both trot at 0.6 m/s. Back at 0.3 m/s the paper's onset
+    rule holds a diagonal partner (three beats, the paper's "half-trot", from the pairs locked
+    about a quarter cycle apart), and the attitude term spaces the pairs half a cycle apart
+    (a trot) with less roll. Nothing in the controller names a gait."""
     from fistool.analysis.report import analyze
     from fistool.log.record import run_and_log
 
@@ -187,8 +193,8 @@ def test_gait_emerges_from_the_marginal_utility_threshold_and_speed(tmp_path, th
         "world.belts=[{name='belt', ramp_s=1.0, speed=[{t_s=0.5, speed_mps=0.3}, "
         "{t_s=6.0, speed_mps=0.6}, {t_s=14.0, speed_mps=0.3}]}]",
         "sensor_noise.joint_pos_rad=0.0001",
-        "controller.utility.utility_dims=3",
-        f"controller.utility.marginal_utility_threshold={threshold}",
+        "controller.utility.marginal_utility_threshold=0.6",
+        f"controller.utility.attitude_gain={attitude_gain}",
     ]
     log = tmp_path / "ramp.mcap"
     run_and_log("speed-ramp-mu60", sets, robot="go1", seed=1, out=log)
@@ -199,6 +205,9 @@ def test_gait_emerges_from_the_marginal_utility_threshold_and_speed(tmp_path, th
     assert slow["walking_speed_mps"] == pytest.approx(0.3)
     assert fast["gait"] == "trot" and fast["beats"] == 2
     assert slow["gait"] == gait_slow and slow["strides"] >= 8
+    if attitude_gain > 0:
+        phase = slow["limb_phase"]  # LF against LH: the other diagonal pair
+        assert abs(phase["LF"] - 0.5) < 0.05 and slow["attitude"]["roll_p95_rad"] < 0.06
 
 
 def test_a_robot_with_continuous_leg_joints_trots(tmp_path):
