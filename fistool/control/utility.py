@@ -9,7 +9,9 @@ Swing onset, the four layers of Sec. III-B, for each stance leg every tick:
   2. ``U* < U*_bar``: the other stance legs can do without it (eq. 6);
   3. it stays in stance while a neighbouring leg swings (footnote 4);
   4. a foot within ``workspace_margin_m`` of its sweep limit makes its swinging neighbours
-     plant, then swings itself, whatever 1-2 say.
+     plant, then swings itself, whatever 1-2 say;
+  and when layer 2 holds every spent leg while none swings, the least needed of them (lowest
+  U*) lifts (else nothing would, until layer 4).
 
 The attitude term (footnote 5, Sec. V: a leg may lift when the legs left can hold the body's
 attitude). Lifting leg k leaves the other stance feet to carry the body over the swing, less
@@ -24,8 +26,10 @@ support cannot resist, and ``e`` only grows while k waits, so k's ``U_bar`` move
 stance so far; gain 1 cancels the miss in one step), within ``[0, (1 + U_bar) / 2]``: up when
 the support left would trail the CoM (k lifts sooner), down when it would lead (k waits). It
 moves up only for the most spent support (no stance leg outside k's partners has a lower U): a
-fresher pair lifting first leaves the spent one to carry the swing. A partner of a leg that
-has just lifted follows it past layer 2, which decided for both.
+fresher pair lifting first leaves the spent one to carry the swing. Partners are one support:
+a partner of a leg that has just lifted follows it past layer 2, which decided for both (with
+``attitude_gain = 0`` layer 2 judges each leg alone, as in the paper, and may hold a diagonal
+partner: the "half-trot" of Fig. 5).
 
 Why: without the term the onset rule has no preferred phase between legs, only bounds. A
 trot's diagonal pairs drift until the neighbour rule holds one pair, and lock one swing apart
@@ -76,10 +80,13 @@ GRAVITY = 9.81
 # Legs whose touchdowns lie within this fraction of a swing time of each other landed together
 # (a trot's diagonal pair lands within a few ms; a walk's legs a quarter cycle apart).
 TOGETHER_FRAC = 0.3
+# The attitude term lifts a leg sooner only if no other support is more spent by this much U.
+SPENT_MARGIN = 0.05
 # Rule codes logged per leg each tick.
 RULE_NONE, RULE_UTILITY_HIGH, RULE_MARGINAL_HIGH, RULE_NEIGHBOUR, RULE_SWING, RULE_WORKSPACE = (
     range(6)
 )
+RULE_YIELD = 6
 RULE_NAMES = (
     "none",
     "utility above threshold",
@@ -87,6 +94,7 @@ RULE_NAMES = (
     "neighbour in swing",
     "lift-off",
     "workspace limit",
+    "lift-off: marginal utility held every spent leg",
 )
 
 
@@ -189,38 +197,6 @@ def _partners(
                 out[k, j] = False
         out[k, k] = True
     return out
-
-
-@numba.njit(cache=True)
-def _splits(
-    k: int,
-    partner: NDArray[np.bool_],
-    stance: NDArray[np.bool_],
-    mask: NDArray[np.bool_],
-    tl: NDArray[np.int64],
-    us_bar: float,
-    dims: int,
-    C2: FloatArray,
-    C3: FloatArray,
-    x0t: FloatArray,
-    deltat: FloatArray,
-    N: int,
-    xt: FloatArray,
-    tdt: FloatArray,
-    dirs: NDArray[np.int64],
-    dtt: FloatArray,
-    Ut: FloatArray,
-    Ust: FloatArray,
-) -> bool:
-    """Whether a partner of leg k in stance would have ``U* >= us_bar`` once k swings (U and
-    U* of the stance set without k, into ``Ut, Ust``; ``mask`` is restored)."""
-    mask[tl[k]] = False
-    _utilities(dims, C2, C3, x0t, deltat, N, mask, xt, tdt, dirs, dtt, Ut, Ust)
-    mask[tl[k]] = True
-    for j in range(len(tl)):
-        if j != k and stance[j] and partner[k, j] and not Ust[tl[j]] < us_bar:
-            return True
-    return False
 
 
 @numba.njit(cache=True)
@@ -375,25 +351,29 @@ def _liftoffs_tick(
             ub = min(max(ub, 0.0), 0.5 * (1.0 + u_bar))
             if ub > u_bar:
                 # Sooner only for the most spent support: a fresher leg that lifts ahead of a
-                # spent one leaves the spent one to carry the swing.
+                # spent one leaves the spent one to carry the swing. (Clearly fresher: from a
+                # square stance all four U fall together, and a tie must not veto the lift.)
                 for j in range(n):
-                    if stance[j] and not partner[k, j] and U[j] < U[k]:
+                    if stance[j] and not partner[k, j] and U[j] < U[k] - SPENT_MARGIN:
                         ub = u_bar
                         break
         u_bar_k[k] = ub
-        early = not U[k] < u_bar  # lifts only by the attitude term
+        # With the attitude term, partners are one support: a partner of a leg that has just
+        # lifted follows it past layer 2, which decided for both (else the pair splits and
+        # the leg left alone carries a rolling body).
+        joined = False
+        if gain > 0.0:
+            for j in range(n):
+                if j == k or not partner[k, j]:
+                    continue
+                if (swinging[j] and not swing[j]) or (swing[j] and t - since_s[j] < together):
+                    joined = True  # lifted this tick, or within ``together`` before
         if not U[k] < ub:
             rule[k] = RULE_UTILITY_HIGH
-        elif not Us[k] < prm[P_US_BAR]:
+        elif not (Us[k] < prm[P_US_BAR] or joined):
             rule[k] = RULE_MARGINAL_HIGH
         elif busy:
             rule[k] = RULE_NEIGHBOUR
-        elif early and _splits(k, partner, stance, mask, tl, prm[P_US_BAR], dims, C, C3, x0t,
-                               deltat, N, xt, tdt, dirs, dtt, Ut, Ust):  # fmt: skip
-            # Layer 2 would hold a partner once k is gone: lifting k early splits the pair
-            # it was to lift; it waits for U_bar, and layer 2 decides as in the paper.
-            rule[k] = RULE_UTILITY_HIGH
-            u_bar_k[k] = u_bar
         else:
             rule[k] = RULE_SWING
             out[n_out] = k
@@ -412,6 +392,22 @@ def _liftoffs_tick(
                 for j in range(n):
                     if stance[j]:
                         Us[j] = Ust[tl[j]]
+    if n_out == 0:
+        # Layer 2 holds a spent leg so that another may go; when it holds every spent leg and
+        # none swings, nothing would lift until the workspace rule (from a square stance at
+        # U*_bar below four legs' U*, 0.58 with volumes; with an injured leg whose small FIS
+        # raises the others' U*): the least needed of them, the lowest U*, goes.
+        idle = True
+        best = -1
+        for j in range(n):
+            if swinging[j]:
+                idle = False
+            elif rule[j] == RULE_MARGINAL_HIGH and (best < 0 or Us[j] < Us[best]):
+                best = j
+        if idle and best >= 0:
+            rule[best] = RULE_YIELD
+            out[0] = best
+            n_out = 1
     for i in range(n_out):  # a swing keeps the sweep direction it started with
         swing_dir[out[i]] = direction
     return n_out

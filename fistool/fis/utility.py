@@ -85,14 +85,23 @@ def touchdown_position(
 ) -> float:
     """Foot x (relative to the hip, m) where the brake/propel ratio equals its setpoint.
 
-    Piecewise-linear in the node table; among several crossings the one nearest the hip; if the
-    ratio never reaches the setpoint, the node whose ratio is closest to it.
+    Piecewise-linear in the node table, over the half of the sweep a stance starts from (the
+    front half when the body moves forward over its feet, the rear half backward): a touchdown
+    in the other half leaves less than half a stance, and at the sweep's far end the ratio of a
+    vanishing FIS is degenerate (a leg whose range is restricted to +-0.3 rad about standing
+    reached 0.5 only there, landed at its rear limit and was lifted again at once by the
+    workspace rule). Among several crossings the one nearest the hip; if the ratio never
+    reaches the setpoint there, that half's node whose ratio is closest to it.
     """
     if not ratio > 0:
         raise ParameterError("ratio", ratio, "a trade-off ratio > 0")
     l = tables.leg_index(leg)
-    r = brake_propel_ratio(tables, direction)[l]
+    d = direction_index(direction)
     x = tables.x[l]
+    mid = 0.5 * (float(x[0]) + float(x[-1]))
+    keep = x >= mid if d == FORWARD else x <= mid
+    r = brake_propel_ratio(tables, d)[l][keep]
+    x = x[keep]
     g = np.where(np.isfinite(r), r, 1e12) - ratio
     cross = np.flatnonzero(np.sign(g[:-1]) * np.sign(g[1:]) <= 0)
     if len(cross) == 0:

@@ -15,6 +15,7 @@ from fistool.control.utility import (
     RULE_NEIGHBOUR,
     RULE_SWING,
     RULE_UTILITY_HIGH,
+    RULE_YIELD,
     UtilityParams,
     UtilityScheduler,
     _partners,
@@ -468,3 +469,27 @@ def test_attitude_term_waits_when_the_support_left_would_lead(go1):
     _settle(s, lambda t: _ctx(robot, x, t=1.0 + t, since=[0.0, 0.4, 0.4, 0.0]))
     assert s.U[0] < 0.15 and s.miss[0] < 0 and s.u_bar_k[0] < s.U[0]
     assert s.rule[0] == RULE_UTILITY_HIGH
+
+
+def test_when_layer_2_holds_every_spent_leg_the_least_needed_lifts(go1):
+    robot, tables = go1
+    # U*_bar 0.3 is below the U* of each of four legs in a square stance (1 - (3/4)^2 with
+    # areas): the paper's layer 2 would hold all four, and nothing would lift until layer 4.
+    s = UtilityScheduler(robot, tables, Params2(marginal_utility_threshold=0.3), 0.25)
+    s._since[:] = 0.0
+    s.td_x[:] = s.td_nominal[FORWARD][0]
+    x = np.array([-0.2, -0.2, -0.2, -0.19])  # all spent; RH a little fresher
+    out, _ = _settle(s, lambda t: _ctx(robot, x, t=t), n=5)
+    assert len(out) == 1 and all(u < 0.15 for u in s.U) and all(us > 0.3 for us in s.Us)
+    (k,) = out
+    assert s.rule[k] == RULE_YIELD and s.Us[k] == min(s.Us)
+    assert all(s.rule[j] == RULE_MARGINAL_HIGH for j in range(4) if j != k)
+    # With a leg in swing (lifted a while ago), layer 2 keeps holding (that swing is what it
+    # waits for).
+    modes = [STANCE] * 4
+    modes[k] = SWING
+    s2 = UtilityScheduler(robot, tables, Params2(marginal_utility_threshold=0.3), 0.25)
+    s2._since[:] = 0.0
+    s2.td_x[:] = s2.td_nominal[FORWARD][0]
+    out, _ = _settle(s2, lambda t: _ctx(robot, x, modes=modes, t=1.0 + t), n=5)
+    assert out == [] and RULE_YIELD not in s2.rule

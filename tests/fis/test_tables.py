@@ -127,6 +127,23 @@ def test_tradeoff_ratios_and_touchdown(go1_tables) -> None:  # type: ignore[no-u
     assert push_ratio(T).shape == (4, T.n_nodes)
 
 
+def test_touchdown_lies_in_the_half_of_the_sweep_a_stance_starts_from(go1) -> None:  # type: ignore[no-untyped-def]
+    from fistool.robot.model import restrict_leg_motion
+
+    # An injured hind right leg (+-0.3 rad about standing): its ratio reaches 0.5 only at the
+    # degenerate rear end of its sweep, where the stance would be empty.
+    robot = restrict_leg_motion(go1, "RH", 0.3)
+    T = precompute(robot, FISParams(n_nodes=30, hip_height_m=robot.hip_height_m))
+    x = T.x[T.leg_index("RH")]
+    mid = 0.5 * (x[0] + x[-1])
+    fwd = touchdown_position(T, "RH", 0.5, "forward")
+    back = touchdown_position(T, "RH", 0.5, "backward")
+    assert mid <= fwd <= x[-1] and x[0] <= back <= mid
+    assert fwd - x[0] > 0.4 * (x[-1] - x[0])  # at least ~half a stance to sweep
+    # A healthy leg's crossing already lies there: unchanged (go1: 0.041 m ahead of the hip).
+    assert touchdown_position(T, "LF", 0.5, "forward") == pytest.approx(0.041, abs=2e-3)
+
+
 def test_precompute_3d_and_2x2d(go1) -> None:  # type: ignore[no-untyped-def]
     T3 = precompute(go1, FISParams(n_nodes=6, dims=3))
     assert T3.volume.shape == (2, 4, 6) and np.all(T3.volume > 0)
