@@ -280,7 +280,7 @@ def test_the_compiled_table_lookup_matches_numpy_interp():
 def test_the_compiled_kernels_decide_as_their_python_source(go1, monkeypatch):
     """numba compiles the same source; its typing must not change a decision (integer vs float
     arithmetic, NaN comparisons): run random ticks through both and compare everything."""
-    import fistool.control.utility as ut
+    import fistool.control.utility.scheduler as ut
 
     robot, tables = go1
     rng = np.random.default_rng(7)

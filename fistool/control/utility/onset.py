@@ -1,0 +1,331 @@
+"""Swing onset (Sec. III-B): U and U*, the support a lift leaves and the attitude term, and the
+compiled tick that applies the layers to every stance leg."""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from fistool.control.utility.rules import (
+    P_ATT_GAIN,
+    P_FILTER_HZ,
+    P_HYST,
+    P_MIN_SPEED,
+    P_SWING_TIME,
+    P_U_BAR,
+    P_US_BAR,
+    RULE_MARGINAL_HIGH,
+    RULE_NEIGHBOUR,
+    RULE_SWING,
+    RULE_UTILITY_HIGH,
+    RULE_WORKSPACE,
+    RULE_YIELD,
+    S_COS,
+    S_DIRECTION,
+    S_DT,
+    S_SIN,
+    S_T_LAST,
+    S_V_REL,
+    SPENT_MARGIN,
+    TOGETHER_FRAC,
+    FloatArray,
+)
+from fistool.fis.query import utilities_kernel, utilities_kernel_3d
+
+
+@numba.njit(cache=True)
+def _utilities(
+    dims: int,
+    C2: FloatArray,
+    C3: FloatArray,
+    x0t: FloatArray,
+    deltat: FloatArray,
+    N: int,
+    mask: NDArray[np.bool_],
+    xt: FloatArray,
+    tdt: FloatArray,
+    dirs: NDArray[np.int64],
+    dtt: FloatArray,
+    Ut: FloatArray,
+    Ust: FloatArray,
+) -> None:
+    """U and U* from the 2D (areas) or 3D (volumes) tables."""
+    if dims == 3:
+        utilities_kernel_3d(C3, x0t, deltat, N, mask, xt, tdt, dirs, dtt, Ut, Ust)
+    else:
+        utilities_kernel(C2, x0t, deltat, N, mask, xt, tdt, dirs, dtt, Ut, Ust)
+
+
+@numba.njit(cache=True)
+def _support_miss(
+    partner: NDArray[np.bool_],
+    stance: NDArray[np.bool_],
+    foot_pos: FloatArray,
+    com: FloatArray,
+    c: float,
+    sn: float,
+    shift: float,
+) -> float:
+    """Fore-aft distance (m, along the heading ``(c, sn)``) by which the support left by a
+    lifting leg misses the CoM: the stance feet except its ``partner`` legs (itself and the legs
+    that will lift with it: see :func:`_partners`), each moved by ``-shift`` along the
+    heading. The
+    heading line through the CoM crosses their convex hull in ``[s_lo, s_hi]``; the result is
+    ``-s_hi`` if that lies behind the CoM (> 0), ``-s_lo`` if ahead (< 0), 0 if it holds the CoM
+    or the line misses the hull (a lateral miss no timing can mend)."""
+    n = foot_pos.shape[0]
+    s_lo, s_hi = math.inf, -math.inf
+    for i in range(n):
+        if not stance[i] or partner[i]:
+            continue
+        dx, dy = foot_pos[i, 0] - com[0], foot_pos[i, 1] - com[1]
+        si, li = c * dx + sn * dy - shift, -sn * dx + c * dy
+        if li == 0.0:
+            s_lo, s_hi = min(s_lo, si), max(s_hi, si)
+        for j in range(i + 1, n):
+            if not stance[j] or partner[j]:
+                continue
+            ex, ey = foot_pos[j, 0] - com[0], foot_pos[j, 1] - com[1]
+            sj, lj = c * ex + sn * ey - shift, -sn * ex + c * ey
+            if li * lj < 0.0:  # the segment crosses the heading line
+                s = si + (sj - si) * li / (li - lj)
+                s_lo, s_hi = min(s_lo, s), max(s_hi, s)
+    if s_hi < s_lo or (s_lo <= 0.0 <= s_hi):
+        return 0.0
+    return -s_hi if s_hi < 0.0 else -s_lo
+
+
+@numba.njit(cache=True)
+def _partners(
+    since_s: FloatArray, neighbours: NDArray[np.int64], together_s: float
+) -> NDArray[np.bool_]:
+    """``(n, n)``: legs j that share leg k's stance: landed within ``together_s`` of it and not
+    its neighbours (which layer 3 keeps from swinging with it): a trot's diagonal pair, a
+    hexapod's tripod. Each leg is its own partner."""
+    n = len(since_s)
+    out = np.zeros((n, n), dtype=np.bool_)
+    for k in range(n):
+        for j in range(n):
+            out[k, j] = abs(since_s[j] - since_s[k]) < together_s
+        for j in neighbours[k]:
+            if j >= 0:
+                out[k, j] = False
+        out[k, k] = True
+    return out
+
+
+@numba.njit(cache=True)
+def _liftoffs_tick(
+    dims: int,
+    C: FloatArray,
+    C3: FloatArray,
+    x0t: FloatArray,
+    deltat: FloatArray,
+    N: int,
+    tl: NDArray[np.int64],
+    x_min: FloatArray,
+    x_max: FloatArray,
+    margin_x: FloatArray,
+    delta: FloatArray,
+    neighbours: NDArray[np.int64],
+    prm: FloatArray,
+    st: FloatArray,
+    since_ref: FloatArray,
+    td_x: FloatArray,
+    x: FloatArray,
+    U: FloatArray,
+    Us: FloatArray,
+    u_bar_k: FloatArray,
+    miss: FloatArray,
+    rule: NDArray[np.int64],
+    plants: NDArray[np.bool_],
+    swing_dir: NDArray[np.int64],
+    t: float,
+    R: FloatArray,
+    com: FloatArray,
+    foot_pos: FloatArray,
+    hip_pos: FloatArray,
+    base_vel: FloatArray,
+    surface_vel: FloatArray,
+    swing: NDArray[np.bool_],
+    landed: NDArray[np.bool_],
+    since_s: FloatArray,
+    out: NDArray[np.int64],
+) -> int:
+    """One tick of swing onset (the four layers); the legs to lift go to
+    ``out`` in order, their count is returned. State arrays are updated in place."""
+    n = len(tl)
+    L = len(x0t)
+    # Heading, foot x over each hip, the body's filtered speed over its feet, sweep direction.
+    nrm = math.hypot(R[0, 0], R[1, 0])
+    if nrm == 0:
+        nrm = 1.0
+    c, sn = R[0, 0] / nrm, R[1, 0] / nrm
+    st[S_COS], st[S_SIN] = c, sn
+    # A stance leg whose foot has not found the ground yet (its swing ran out of time) is no
+    # support: it neither counts in U* nor lets its neighbours lift (layer 3), else a diagonal
+    # pair lifts over a foot still reaching down and the body has one leg left.
+    stance = np.empty(n, dtype=np.bool_)
+    for k in range(n):
+        x[k] = c * (foot_pos[k, 0] - hip_pos[k, 0]) + sn * (foot_pos[k, 1] - hip_pos[k, 1])
+        stance[k] = (not swing[k]) and landed[k]
+        # U's reference: the foot where it first carries the body in this stance.
+        if stance[k] and since_s[k] != since_ref[k]:
+            since_ref[k] = since_s[k]
+            td_x[k] = x[k]
+    v_now = c * (base_vel[0] - surface_vel[0]) + sn * (base_vel[1] - surface_vel[1])
+    if math.isnan(st[S_T_LAST]):
+        st[S_V_REL] = v_now
+    else:
+        a = 1.0 - math.exp(-2.0 * math.pi * prm[P_FILTER_HZ] * max(t - st[S_T_LAST], 0.0))
+        st[S_V_REL] += a * (v_now - st[S_V_REL])
+    st[S_T_LAST] = t
+    direction = int(st[S_DIRECTION])
+    if direction == 0 and st[S_V_REL] < -prm[P_HYST]:
+        direction = 1
+    elif direction == 1 and st[S_V_REL] > prm[P_HYST]:
+        direction = 0
+    st[S_DIRECTION] = direction
+    v = max(abs(st[S_V_REL]), prm[P_MIN_SPEED])
+    st[S_DT] = delta[0] / v
+
+    # U and U* of the stance legs (table leg order).
+    xt, tdt, dtt = np.zeros(L), np.zeros(L), np.ones(L)
+    mask = np.zeros(L, dtype=np.bool_)
+    dirs = np.full(L, direction, dtype=np.int64)
+    for k in range(n):
+        l = tl[k]
+        xt[l], tdt[l], dtt[l], mask[l] = x[k], td_x[k], deltat[l] / v, stance[k]
+    Ut, Ust = np.empty(L), np.empty(L)
+    _utilities(dims, C, C3, x0t, deltat, N, mask, xt, tdt, dirs, dtt, Ut, Ust)
+    for k in range(n):
+        U[k], Us[k] = Ut[tl[k]], Ust[tl[k]]
+
+    u_bar = prm[P_U_BAR]
+    gain = prm[P_ATT_GAIN]
+    shift = st[S_V_REL] * 0.5 * prm[P_SWING_TIME]  # feet over the body until mid-swing
+    sgn = 1.0 if direction == 0 else -1.0
+    together = TOGETHER_FRAC * prm[P_SWING_TIME]
+    partner = _partners(since_ref, neighbours, together)  # by their last touchdowns
+    swinging = np.empty(n, dtype=np.bool_)
+    near = np.empty(n, dtype=np.bool_)
+    key = np.empty(n)
+    for k in range(n):
+        swinging[k] = not stance[k]
+        plants[k] = False
+        if direction == 0:
+            near[k] = stance[k] and x[k] <= x_min[k] + margin_x[k]
+        else:
+            near[k] = stance[k] and x[k] >= x_max[k] - margin_x[k]
+        key[k] = U[k] if stance[k] else 9.0
+    # Legs at their workspace limit first, then by utility, lowest first (insertion sort, stable:
+    # ties keep the leg order).
+    order = np.arange(n)
+    for i in range(1, n):
+        j = i
+        while j > 0:
+            a, b = order[j], order[j - 1]
+            if (near[a] and not near[b]) or (near[a] == near[b] and key[a] < key[b]):
+                order[j], order[j - 1] = b, a
+                j -= 1
+            else:
+                break
+    n_out = 0
+    for k in order:
+        if not stance[k]:
+            rule[k] = RULE_SWING
+            u_bar_k[k], miss[k] = math.nan, math.nan
+            continue
+        busy = False
+        for j in neighbours[k]:
+            if j >= 0 and swinging[j]:
+                busy = True
+        if near[k]:
+            rule[k] = RULE_WORKSPACE
+            u_bar_k[k], miss[k] = math.nan, math.nan
+            if busy:
+                # Plant the neighbours that are past mid-swing (landing near their target); one
+                # that has just lifted finishes its swing (else all legs thrash).
+                for j in neighbours[k]:
+                    if j >= 0 and swing[j] and t - since_s[j] > 0.5 * prm[P_SWING_TIME]:
+                        plants[j] = True
+                continue
+            out[n_out] = k
+            n_out += 1
+            swinging[k] = True
+            stance[k] = False
+            mask[tl[k]] = False
+            continue
+        # The attitude term: U_bar moved by how far the support left would miss the CoM.
+        e = _support_miss(partner[k], stance, foot_pos, com, c, sn, shift)
+        miss[k] = e
+        ub = u_bar
+        span = abs(td_x[k] - x[k])
+        if gain > 0.0 and span > 1e-3 and U[k] < 1.0:
+            ub = u_bar + gain * sgn * e * (1.0 - U[k]) / span
+            ub = min(max(ub, 0.0), 0.5 * (1.0 + u_bar))
+            if ub > u_bar:
+                # Sooner only for the most spent support: a fresher leg that lifts ahead of a
+                # spent one leaves the spent one to carry the swing. (Clearly fresher: from a
+                # square stance all four U fall together, and a tie must not veto the lift.)
+                for j in range(n):
+                    if stance[j] and not partner[k, j] and U[j] < U[k] - SPENT_MARGIN:
+                        ub = u_bar
+                        break
+        u_bar_k[k] = ub
+        # With the attitude term, partners are one support: a partner of a leg that has just
+        # lifted follows it past layer 2, which decided for both (else the pair splits and
+        # the leg left alone carries a rolling body).
+        joined = False
+        if gain > 0.0:
+            for j in range(n):
+                if j == k or not partner[k, j]:
+                    continue
+                if (swinging[j] and not swing[j]) or (swing[j] and t - since_s[j] < together):
+                    joined = True  # lifted this tick, or within ``together`` before
+        if not U[k] < ub:
+            rule[k] = RULE_UTILITY_HIGH
+        elif not (Us[k] < prm[P_US_BAR] or joined):
+            rule[k] = RULE_MARGINAL_HIGH
+        elif busy:
+            rule[k] = RULE_NEIGHBOUR
+        else:
+            rule[k] = RULE_SWING
+            out[n_out] = k
+            n_out += 1
+            swinging[k] = True
+            # U* depends on who is in stance: once this leg is to swing, the others' U* is that
+            # of the new stance set (else a diagonal partner lifts on a stale U*).
+            stance[k] = False
+            pending = False
+            for j in range(n):
+                if stance[j] and U[j] < 0.5 * (1.0 + u_bar):
+                    pending = True
+            if pending:  # only worth a new query if another leg might lift this tick
+                mask[tl[k]] = False
+                _utilities(dims, C, C3, x0t, deltat, N, mask, xt, tdt, dirs, dtt, Ut, Ust)
+                for j in range(n):
+                    if stance[j]:
+                        Us[j] = Ust[tl[j]]
+    if n_out == 0:
+        # Layer 2 holds a spent leg so that another may go; when it holds every spent leg and
+        # none swings, nothing would lift until the workspace rule (from a square stance at
+        # U*_bar below four legs' U*, 0.58 with volumes; with an injured leg whose small FIS
+        # raises the others' U*): the least needed of them, the lowest U*, goes.
+        idle = True
+        best = -1
+        for j in range(n):
+            if swinging[j]:
+                idle = False
+            elif rule[j] == RULE_MARGINAL_HIGH and (best < 0 or Us[j] < Us[best]):
+                best = j
+        if idle and best >= 0:
+            rule[best] = RULE_YIELD
+            out[0] = best
+            n_out = 1
+    for i in range(n_out):  # a swing keeps the sweep direction it started with
+        swing_dir[out[i]] = direction
+    return n_out

@@ -1,0 +1,256 @@
+"""The scheduler object: the robot's tables and state in arrays, the compiled kernels called
+through the :class:`~fistool.control.gait.GaitScheduler` interface, and the logged terms."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from fistool.control.gait import GaitContext
+from fistool.control.params import UtilityParams
+from fistool.control.state import STANCE, SWING
+from fistool.control.utility.onset import _liftoffs_tick
+from fistool.control.utility.rules import (
+    RECOVERY_FIELDS,
+    RULE_NONE,
+    S_DIRECTION,
+    S_DT,
+    S_V_REL,
+    FloatArray,
+)
+from fistool.control.utility.touchdown import _touchdown_tick
+from fistool.errors import ParameterError
+from fistool.fis.query import FISQuery
+from fistool.fis.sets import BACKWARD, FORWARD
+from fistool.fis.tables import FISTables
+from fistool.fis.threshold import marginal_utility_band
+from fistool.fis.utility import touchdown_position
+from fistool.robot.model import RobotModel
+
+
+class UtilityScheduler:
+    """Swing onset and touchdown from the FIS tables (see the module docstring).
+
+    The per-tick work runs compiled (:func:`_liftoffs_tick`, :func:`_touchdown_tick`) on state
+    kept in arrays here; the methods are the :class:`~fistool.control.gait.GaitScheduler`
+    interface and the logged terms.
+    """
+
+    name = "utility"
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        tables: FISTables,
+        p: UtilityParams,
+        swing_time_s: float,
+        utility_tables: FISTables | None = None,
+    ) -> None:
+        """``tables``: the 2D tables (touchdown, recovery, and U/U* unless ``utility_tables``);
+        ``utility_tables``: 3D tables with mixed volumes for U and U* (``p.utility_dims`` 3)."""
+        self.robot = robot
+        self.tables = tables
+        self.p = p
+        if tables.dims != 2:
+            raise ParameterError("tables", tables.dims, "2D tables (sagittal touchdown, recovery)")
+        if (utility_tables is not None) != (p.utility_dims == 3):
+            raise ParameterError(
+                "utility_tables",
+                None if utility_tables is None else utility_tables.dims,
+                "3D tables exactly when controller.utility.utility_dims is 3",
+            )
+        q = FISQuery(tables)
+        self.utility_tables = utility_tables or tables
+        qu = q if utility_tables is None else FISQuery(utility_tables)
+        n = len(robot.legs)
+        self.tl = np.array([tables.leg_index(name) for name in robot.leg_names], dtype=np.int64)
+        self.x_min = np.array([float(tables.x[l, 0]) for l in self.tl])
+        self.x_max = np.array([float(tables.x[l, -1]) for l in self.tl])
+        self.delta = np.array([float(tables.spacing_m[l]) for l in self.tl])
+        self.margin_x = p.workspace_margin_frac * (self.x_max - self.x_min)
+        hip_x = [float(leg.hip_base[0]) for leg in robot.legs]
+        mid_x = sum(hip_x) / len(hip_x)
+        self.touchdown_ratio = [
+            p.touchdown_ratio_hind
+            if x < mid_x and p.touchdown_ratio_hind is not None
+            else p.touchdown_ratio
+            for x in hip_x
+        ]
+        # (2, n): nominal touchdown x per sweep direction and leg, m relative to the hip.
+        self.td_nominal = np.array(
+            [
+                [
+                    touchdown_position(tables, leg, r, d)
+                    for leg, r in zip(robot.leg_names, self.touchdown_ratio, strict=True)
+                ]
+                for d in (FORWARD, BACKWARD)
+            ]
+        )
+        nb = [[robot.leg_names.index(m) for m in leg.neighbours] for leg in robot.legs]
+        self.neighbours = np.full((n, max(map(len, nb), default=0)), -1, dtype=np.int64)
+        for k, js in enumerate(nb):
+            self.neighbours[k, : len(js)] = js
+        lateral = [leg.hip_base[1] + leg.foot_offset_y for leg in robot.legs]
+        self.half_width = sum(abs(y) for y in lateral) / n
+        self.side = np.array([1.0 if y >= 0 else -1.0 for y in lateral])
+        self.off_y = np.array([leg.foot_offset_y for leg in robot.legs])
+        self.mass = robot.mass_kg
+        self.h = robot.hip_height_m
+        # Tables the compiled tick reads: the 2D ones for touchdown and recovery, U's own
+        # (2D or 3D) for U, U* and where U reaches U_bar.
+        self._H, self._normals = q.H, q.normals
+        self._x0t, self._deltat, self._N = q.x0, q.delta, tables.n_nodes
+        self._dims_u = qu.dims
+        self._C2 = qu.C if qu.dims == 2 else np.zeros((1, 1))
+        self._C3 = qu.C if qu.dims == 3 else np.zeros((1, 1, 1))
+        self._x0u, self._deltau, self._Nu = qu.x0, qu.delta, qu.N
+        ut = self.utility_tables
+        self._xnodes = np.array([tables.x[l] for l in self.tl])
+        self._xnodes_u = np.array([ut.x[l] for l in self.tl])
+        self._area = np.array([[ut.volume[d, l] for l in self.tl] for d in (FORWARD, BACKWARD)])
+        self._prm = np.array(
+            [
+                p.utility_threshold,
+                p.marginal_utility_threshold,
+                p.min_speed_mps,
+                p.direction_hysteresis_mps,
+                p.speed_filter_hz,
+                self.half_width,
+                swing_time_s,
+                float(p.recovery),
+                p.recovery_margin_frac,
+                p.max_horizon_s,
+                p.capture_point_gain,
+                p.sagittal_feedback_gain,
+                p.lateral_step_in_frac,
+                p.lateral_step_out_frac,
+                self.mass,
+                self.h,
+                p.attitude_gain,
+            ]
+        )
+        # State.
+        self._st = np.array([0.0, math.nan, float(FORWARD), 0.0, 1.0, 0.0])
+        self._since = np.full(n, -1.0)
+        self.td_x = np.zeros(n)  # foot x at each leg's last touchdown (U's reference)
+        self.x = np.zeros(n)
+        self.U = np.full(n, math.nan)
+        self.Us = np.full(n, math.nan)
+        self.u_bar_k = np.full(n, math.nan)  # each leg's U_bar after the attitude term
+        self.miss = np.full(n, math.nan)  # support's fore-aft miss of the CoM if it lifted, m
+        self.rule = np.full(n, RULE_NONE, dtype=np.int64)
+        self._plants = np.zeros(n, dtype=np.bool_)
+        self._swing_dir = np.full(n, -1, dtype=np.int64)
+        self._lo_cache = np.full((n, 3), math.nan)
+        self._rec = np.full((n, len(RECOVERY_FIELDS)), math.nan)
+        self._rec[:, RECOVERY_FIELDS.index("feasible")] = 0.0
+        self._out = np.zeros(n, dtype=np.int64)
+        self.notes = self._threshold_notes()
+
+    def _threshold_notes(self) -> list[str]:
+        """Say so when U*_bar is above the three-leg U* band (it then acts on held-back legs only)."""
+        p, n = self.p, len(self.robot.legs)
+        if n < 3 or not 0 < p.utility_threshold < 1:
+            return []
+        band = marginal_utility_band(
+            self.utility_tables,
+            {leg.name: leg.neighbours for leg in self.robot.legs},
+            p.utility_threshold,
+            touchdown_x_m={
+                name: float(self.td_nominal[FORWARD, k])
+                for k, name in enumerate(self.robot.leg_names)
+            },
+        )
+        lo = min(r["three_fresh"] for r in band.values())
+        hi = max(r["three_spent"] for r in band.values())
+        if not p.marginal_utility_threshold > hi:
+            return []
+        return [
+            f"controller.utility.marginal_utility_threshold {p.marginal_utility_threshold} is "
+            f"above {self.robot.name}'s three-leg U* band ({lo:.2f}-{hi:.2f} at U = "
+            f"{p.utility_threshold}{', 3D volumes' if self._dims_u == 3 else ''}; "
+            f"`fistool precompute {self.robot.name}`): layer 2 delays a lift-off "
+            "with three legs down only while the other two are past U_bar themselves"
+        ]
+
+    @property
+    def direction(self) -> int:
+        """Sweep direction of the FIS: 0 forward, 1 backward movement."""
+        return int(self._st[S_DIRECTION])
+
+    @property
+    def v_rel(self) -> float:
+        """The body's low-passed speed over its stance feet along the heading, m/s."""
+        return float(self._st[S_V_REL])
+
+    @property
+    def dt(self) -> float:
+        """FIS time scale ``delta / v`` of the first leg this tick, s."""
+        return float(self._st[S_DT])
+
+    def recovery_record(self, leg: int) -> dict[str, float]:
+        """The last recovery decision for ``leg`` (see ``RECOVERY_FIELDS``)."""
+        return dict(zip(RECOVERY_FIELDS, self._rec[leg].tolist(), strict=True))
+
+    # --- GaitScheduler ----------------------------------------------------------------------
+    def liftoffs(self, ctx: GaitContext) -> list[int]:
+        kin, s, legs = ctx.kin, ctx.state, ctx.legs
+        swing = np.array([st.mode == SWING for st in legs])
+        landed = np.array([st.landed for st in legs])
+        since = np.array([st.since_s for st in legs])
+        n_out = _liftoffs_tick(
+            self._dims_u, self._C2, self._C3, self._x0u, self._deltau, self._Nu, self.tl, self.x_min, self.x_max,
+            self.margin_x, self.delta, self.neighbours, self._prm, self._st, self._since,
+            self.td_x, self.x, self.U, self.Us, self.u_bar_k, self.miss, self.rule,
+            self._plants, self._swing_dir, s.t_s, kin.R, kin.com, kin.foot_pos, kin.hip_pos, s.base_lin_vel, ctx.surface_vel,
+            swing, landed, since, self._out,
+        )  # fmt: skip
+        return self._out[:n_out].tolist()
+
+    def plants(self, ctx: GaitContext) -> list[int]:
+        """Swinging legs the workspace rule (layer 4) asks to plant now."""
+        return np.flatnonzero(self._plants).tolist()
+
+    def touchdown_target(self, ctx: GaitContext, leg: int) -> FloatArray:
+        s, legs = ctx.state, ctx.legs
+        st = legs[leg]
+        stance = np.array([lg.mode == STANCE and lg.landed for lg in legs])
+        target = np.empty(3)
+        _touchdown_tick(
+            self._H, self._x0t, self._deltat, self._N, self._normals, self.tl, self.x_min,
+            self.x_max, self.delta, self.td_nominal, self._area, self._xnodes, self._xnodes_u,
+            self.side,
+            self.off_y, self._prm, self._st, self.x, self.td_x, self._swing_dir, self._lo_cache,
+            self._rec, leg, s.t_s, st.since_s, float(st.liftoff_pos[2]), s.base_lin_vel,
+            ctx.kin.hip_pos, ctx.v_cmd_world, stance, target,
+        )  # fmt: skip
+        return target
+
+    def terms(self) -> dict[str, object]:
+        legs = {}
+        U, Us, rule, x, td, ub, miss = (
+            a.tolist()
+            for a in (self.U, self.Us, self.rule, self.x, self.td_x, self.u_bar_k, self.miss)
+        )
+        # Always the same shape (NaN where undefined), so the log reads as fixed columns.
+        for k, name in enumerate(self.robot.leg_names):
+            rec = self.recovery_record(k)
+            rec["feasible"] = int(rec["feasible"])
+            legs[name] = {
+                "utility": U[k],
+                "marginal_utility": Us[k],
+                "utility_threshold": ub[k],
+                "support_miss_m": miss[k],
+                "rule": rule[k],
+                "x_hip": x[k],
+                "touchdown_ref_x": td[k],
+                "recovery": rec,
+            }
+        return {
+            "legs": legs,
+            "direction": self.direction,
+            "v_rel_mps": self.v_rel,
+            "dt_s": self.dt,
+            "plants": int(self._plants.sum()),
+        }
