@@ -31,6 +31,7 @@ def _ctx(robot, foot_x, modes, t, since, v=0.3):  # noqa: ANN001, ANN202
         R=np.eye(3),
         foot_pos=feet,
         hip_pos=hips,
+        com=np.zeros(3),
         robot=robot,
     )
     s = RobotState(
@@ -107,7 +108,7 @@ def main() -> None:
 
     fast, slow = decide(sched), explicit(tables, 200)
     print(
-        f"decision layer (U, U*, 4 rules, touchdown + recovery search): {fast * 1e6:7.1f} us/tick"
+        f"decision layer (U, U*, layers, attitude, touchdown, recovery): {fast * 1e6:7.1f} us/tick"
     )
     print(
         f"explicit Minkowski sums, U* only:                              {slow * 1e6:7.1f} us/tick  -> {slow / fast:.0f}x"
