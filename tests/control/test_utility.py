@@ -493,3 +493,22 @@ def test_when_layer_2_holds_every_spent_leg_the_least_needed_lifts(go1):
     s2.td_x[:] = s2.td_nominal[FORWARD][0]
     out, _ = _settle(s2, lambda t: _ctx(robot, x, modes=modes, t=1.0 + t), n=5)
     assert out == [] and RULE_YIELD not in s2.rule
+
+
+@pytest.mark.parametrize("gain", [0.0, 1.0])
+def test_under_the_attitude_term_a_diagonal_partner_lifts_with_its_leg(go1, gain):
+    robot, tables = go1
+    # Four spent feet that landed together. With U*_bar 0.5 (areas) LF may lift (U* of one of
+    # four equal legs: 1 - (3/4)^2 = 0.44), and once it swings RH's U* is 1 - (2/3)^2 = 0.56.
+    s = UtilityScheduler(
+        robot, tables, Params2(marginal_utility_threshold=0.5, attitude_gain=gain), 0.25
+    )
+    s._since[:] = 0.0
+    s.td_x[:] = s.td_nominal[FORWARD][0]
+    out, _ = _settle(s, lambda t: _ctx(robot, np.full(4, -0.2), t=t), n=3)
+    if gain == 0.0:
+        # The paper's layer 2 judges RH alone, without LF, and holds it: the pair splits.
+        assert out == [0] and s.rule[3] == RULE_MARGINAL_HIGH and s.Us[3] > 0.5
+    else:
+        assert sorted(out) == [0, 3] and s.rule[3] == RULE_SWING
+    assert s.rule[1] == s.rule[2] == RULE_MARGINAL_HIGH  # LF's neighbours: needed now
