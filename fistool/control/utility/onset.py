@@ -208,6 +208,7 @@ def _liftoffs_tick(
     gain = prm[P_ATT_GAIN]
     shift = st[S_V_REL] * 0.5 * prm[P_SWING_TIME]  # feet over the body until mid-swing
     sgn = 1.0 if direction == 0 else -1.0
+    ub_max = 0.5 * (1.0 + u_bar) if gain > 0.0 else u_bar  # highest U_bar the term may set
     together = TOGETHER_FRAC * prm[P_SWING_TIME]
     partner = _partners(since_ref, neighbours, together)  # by their last touchdowns
     swinging = np.empty(n, dtype=np.bool_)
@@ -266,7 +267,7 @@ def _liftoffs_tick(
         span = abs(td_x[k] - x[k])
         if gain > 0.0 and span > 1e-3 and U[k] < 1.0:
             ub = u_bar + gain * sgn * e * (1.0 - U[k]) / span
-            ub = min(max(ub, 0.0), 0.5 * (1.0 + u_bar))
+            ub = min(max(ub, 0.0), ub_max)
             if ub > u_bar:
                 # Sooner only for the most spent support: a fresher leg that lifts ahead of a
                 # spent one leaves the spent one to carry the swing. (Clearly fresher: from a
@@ -302,7 +303,7 @@ def _liftoffs_tick(
             stance[k] = False
             pending = False
             for j in range(n):
-                if stance[j] and U[j] < 0.5 * (1.0 + u_bar):
+                if stance[j] and U[j] < ub_max:
                     pending = True
             if pending:  # only worth a new query if another leg might lift this tick
                 mask[tl[k]] = False
