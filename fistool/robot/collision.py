@@ -118,9 +118,15 @@ def robot_collisions(robot: RobotModel) -> RobotCollisions:
     urdf = Path(robot.source)
     root = ET.fromstring(robot.urdf_text or urdf.read_text())
     foot_links = {}
+    foot_bodies: dict[int, str] = {}  # BODY frame id of the link a foot frame is on -> leg
     for leg in robot.legs:
-        f = model.frames[model.getFrameId(leg.foot_frame)]
+        fid = model.getFrameId(leg.foot_frame)
+        f = model.frames[fid]
         foot_links[leg.name] = (f.parentJoint, f.placement)
+        body = fid if f.type == pin.FrameType.BODY else f.parentFrame
+        if model.frames[body].type == pin.FrameType.BODY:
+            foot_bodies[body] = leg.name
+    boxes: dict[str, tuple[FloatArray, FloatArray]] = {}  # leg -> bounds of its foot link's shapes
     shapes: list[CollisionShape] = []
     dropped: list[str] = []
     radius: dict[str, float] = {}
@@ -179,6 +185,19 @@ def robot_collisions(robot: RobotModel) -> RobotCollisions:
                     radius[foot] = size[0]
                     center[foot] = np.array(place.translation)
                     continue
+            fid = model.getFrameId(name, pin.FrameType.BODY)
+            if kind != "sphere" and fid in foot_bodies:
+                # The foot link's own box, cylinder or mesh is the foot: it becomes the contact
+                # sphere below (the controller and the fall test know feet by that sphere).
+                local = _local_points(kind, size, mesh)
+                if local is not None:
+                    pts = local @ np.asarray(place.rotation).T + np.asarray(place.translation)
+                    leg = foot_bodies[fid]
+                    lo, hi = pts.min(axis=0), pts.max(axis=0)
+                    if leg in boxes:
+                        lo, hi = np.minimum(lo, boxes[leg][0]), np.maximum(hi, boxes[leg][1])
+                    boxes[leg] = (lo, hi)
+                    continue
             shapes.append(
                 CollisionShape(
                     name,
@@ -190,10 +209,65 @@ def robot_collisions(robot: RobotModel) -> RobotCollisions:
                     mesh,
                 )
             )
+    taken = sorted(leg for leg in boxes if leg not in radius)
+    for leg in taken:
+        lo, hi = boxes[leg]
+        radius[leg] = float(0.5 * np.min(hi - lo))
+        center[leg] = 0.5 * (lo + hi)
+    if taken:
+        r = sorted({f"{radius[leg]:.3f}" for leg in taken})
+        dropped.append(
+            f"feet {', '.join(taken)}: the foot link's collision geometry (not a sphere) taken "
+            f"as the sphere inscribed in its bounds (radius {'-'.join([r[0], r[-1]][: len(r)])} m)"
+        )
     for leg in robot.legs:
         radius.setdefault(leg.name, DEFAULT_FOOT_RADIUS_M)
         center.setdefault(leg.name, np.array(foot_links[leg.name][1].translation))
     return RobotCollisions(tuple(shapes), radius, center, tuple(dropped))
+
+
+def mesh_vertices(path: str) -> FloatArray | None:
+    """``(n, 3)`` vertices of an STL (binary or ASCII) or OBJ file in its own units, or None
+    when the file cannot be read as one."""
+    try:
+        raw = Path(path).read_bytes()
+    except OSError:
+        return None
+    suffix = Path(path).suffix.lower()
+    try:
+        if suffix == ".stl":
+            n = int.from_bytes(raw[80:84], "little") if len(raw) >= 84 else -1
+            if n > 0 and len(raw) >= 84 + 50 * n:
+                rec = np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")])
+                v = np.frombuffer(raw[84 : 84 + 50 * n], dtype=rec)["v"].reshape(-1, 3)
+            else:
+                text = raw.decode("ascii", errors="replace").splitlines()
+                v = np.array([ln.split()[1:4] for ln in text if ln.lstrip().startswith("vertex")])
+        elif suffix == ".obj":
+            text = raw.decode("utf-8", errors="replace").splitlines()
+            v = np.array([ln.split()[1:4] for ln in text if ln.startswith("v ")])
+        else:
+            return None
+        v = np.asarray(v, dtype=float)
+    except ValueError:
+        return None
+    if v.ndim != 2 or v.shape[1] != 3 or len(v) == 0 or not np.isfinite(v).all():
+        return None
+    return v
+
+
+def _local_points(kind: str, size: tuple[float, ...], mesh: str | None) -> FloatArray | None:
+    """Points whose bounds are a shape's, in the shape's own frame, m (None: unreadable)."""
+    if kind == "box":
+        half = 0.5 * np.asarray(size)
+    elif kind == "cylinder":
+        half = np.array([size[0], size[0], 0.5 * size[1]])
+    elif kind == "mesh" and mesh is not None:
+        v = mesh_vertices(mesh)
+        return None if v is None else v * np.asarray(size)
+    else:
+        return None
+    return np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
 
 
 def collada_bounds(path: Path) -> tuple[FloatArray, FloatArray] | None:

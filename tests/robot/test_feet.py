@@ -74,3 +74,44 @@ def test_feet_given_only_as_collision_spheres_touch_at_the_spheres_bottom(tmp_pa
 
     col = robot_collisions(robot)
     assert all(col.foot_radius_m[l] == pytest.approx(r) for l in robot.leg_names)
+
+
+def _binary_stl(path, lo, hi) -> None:  # type: ignore[no-untyped-def]
+    """A closed box from ``lo`` to ``hi`` as a binary STL (12 triangles)."""
+    c = np.array(
+        [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+    )
+    faces = [(0, 1, 3), (0, 3, 2), (4, 6, 7), (4, 7, 5), (0, 4, 5), (0, 5, 1)]
+    faces += [(2, 3, 7), (2, 7, 6), (0, 2, 6), (0, 6, 4), (1, 5, 7), (1, 7, 3)]
+    rec = np.zeros(len(faces), dtype=[("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")])
+    rec["v"] = c[np.array(faces)]
+    path.write_bytes(b"\0" * 80 + len(faces).to_bytes(4, "little") + rec.tobytes())
+
+
+@pytest.mark.parametrize("kind", ["mesh", "box"])
+def test_a_foot_links_mesh_or_box_is_its_contact_sphere(tmp_path, kind: str) -> None:  # type: ignore[no-untyped-def]
+    # go2 gives its feet as a convex mesh on the foot link: kept as a body shape, the foot
+    # touching the ground was a fall at t = 0.
+    from fistool.robot.collision import robot_collisions
+
+    text = make_urdf(QUAD, abduction=True)
+    _binary_stl(tmp_path / "foot.stl", (-0.025, -0.02, -0.03), (0.015, 0.02, 0.01))
+    geom = '<mesh filename="foot.stl"/>' if kind == "mesh" else '<box size="0.04 0.04 0.04"/>'
+    origin = "0 0 0" if kind == "mesh" else "-0.005 0 -0.01"  # the box: the mesh's bounds
+    for p, _, _ in QUAD:
+        text = text.replace(
+            f'<link name="{p}_foot">',
+            f'<link name="{p}_foot"><collision><origin xyz="{origin}"/>'
+            f"<geometry>{geom}</geometry></collision>",
+        )
+    urdf = tmp_path / "q.urdf"
+    urdf.write_text(text)
+    robot = load_robot(urdf)
+    col = robot_collisions(robot)
+    assert not [s for s in col.shapes if s.link.endswith("_foot")]
+    for leg in robot.legs:
+        # Inscribed in the 0.04 x 0.04 x 0.04 bounds, centred on them; the foot frame is on
+        # the calf's joint 0.2 m below it.
+        assert col.foot_radius_m[leg.name] == pytest.approx(0.02, abs=1e-7)
+        assert np.allclose(col.foot_center[leg.name], [-0.005, 0.0, -0.21], atol=1e-7)
+    assert any("taken as the sphere inscribed" in d for d in col.dropped)
