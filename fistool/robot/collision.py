@@ -126,7 +126,7 @@ def robot_collisions(robot: RobotModel) -> RobotCollisions:
         body = fid if f.type == pin.FrameType.BODY else f.parentFrame
         if model.frames[body].type == pin.FrameType.BODY:
             foot_bodies[body] = leg.name
-    boxes: dict[str, tuple[FloatArray, FloatArray]] = {}  # leg -> bounds of its foot link's shapes
+    boxes: dict[str, FloatArray] = {}  # leg -> (n, 3) points of its foot link's shapes, joint frame
     shapes: list[CollisionShape] = []
     dropped: list[str] = []
     radius: dict[str, float] = {}
@@ -193,10 +193,7 @@ def robot_collisions(robot: RobotModel) -> RobotCollisions:
                 if local is not None:
                     pts = local @ np.asarray(place.rotation).T + np.asarray(place.translation)
                     leg = foot_bodies[fid]
-                    lo, hi = pts.min(axis=0), pts.max(axis=0)
-                    if leg in boxes:
-                        lo, hi = np.minimum(lo, boxes[leg][0]), np.maximum(hi, boxes[leg][1])
-                    boxes[leg] = (lo, hi)
+                    boxes[leg] = np.vstack([boxes[leg], pts]) if leg in boxes else pts
                     continue
             shapes.append(
                 CollisionShape(
@@ -210,15 +207,24 @@ def robot_collisions(robot: RobotModel) -> RobotCollisions:
                 )
             )
     taken = sorted(leg for leg in boxes if leg not in radius)
+    if taken:
+        data = model.createData()
+        pin.forwardKinematics(model, data, robot.q_standing)
     for leg in taken:
-        lo, hi = boxes[leg]
-        radius[leg] = float(0.5 * np.min(hi - lo))
-        center[leg] = 0.5 * (lo + hi)
+        # Standing, the sphere spans the geometry's height and touches where its lowest point
+        # does: solo's feet are discs of 16 mm radius in the sagittal plane, 8 mm thick.
+        pts = boxes[leg]
+        down = data.oMi[foot_links[leg][0]].rotation.T @ np.array([0.0, 0.0, -1.0])
+        h = pts @ down
+        mid = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+        radius[leg] = float(0.5 * (h.max() - h.min()))
+        center[leg] = mid + (0.5 * (h.max() + h.min()) - mid @ down) * down
     if taken:
         r = sorted({f"{radius[leg]:.3f}" for leg in taken})
         dropped.append(
             f"feet {', '.join(taken)}: the foot link's collision geometry (not a sphere) taken "
-            f"as the sphere inscribed in its bounds (radius {'-'.join([r[0], r[-1]][: len(r)])} m)"
+            f"as a sphere as high as it is standing, touching at its lowest point (radius "
+            f"{'-'.join([r[0], r[-1]][: len(r)])} m)"
         )
     for leg in robot.legs:
         radius.setdefault(leg.name, DEFAULT_FOOT_RADIUS_M)

@@ -109,9 +109,15 @@ def test_a_foot_links_mesh_or_box_is_its_contact_sphere(tmp_path, kind: str) -> 
     robot = load_robot(urdf)
     col = robot_collisions(robot)
     assert not [s for s in col.shapes if s.link.endswith("_foot")]
+    d = robot.model.createData()
+    pin.forwardKinematics(robot.model, d, robot.q_standing)
     for leg in robot.legs:
-        # Inscribed in the 0.04 x 0.04 x 0.04 bounds, centred on them; the foot frame is on
-        # the calf's joint 0.2 m below it.
-        assert col.foot_radius_m[leg.name] == pytest.approx(0.02, abs=1e-7)
+        # A 0.04 m cube on a shank pitched by theta standing is 0.04 (|cos| + |sin|) high: the
+        # sphere spans that height about the cube's centre (0.21 m down the calf).
+        R = d.oMi[robot.model.getJointId(leg.joint_names[-1])].rotation
+        theta = np.arctan2(R[0, 2], R[2, 2])
+        assert abs(theta) > 0.1  # the knee is bent, so the rule is tested off the axes
+        h = 0.04 * (abs(np.cos(theta)) + abs(np.sin(theta)))
+        assert col.foot_radius_m[leg.name] == pytest.approx(h / 2, abs=1e-7)
         assert np.allclose(col.foot_center[leg.name], [-0.005, 0.0, -0.21], atol=1e-7)
-    assert any("taken as the sphere inscribed" in d for d in col.dropped)
+    assert any("a sphere as high as it is standing" in d for d in col.dropped)
