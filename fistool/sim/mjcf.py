@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from fistool.errors import SimulationError
 from fistool.robot.collision import RobotCollisions, robot_collisions
 from fistool.robot.model import RobotModel
-from fistool.sim.params import SimParams
+from fistool.sim.params import SimParams, joint_armature, joint_damping
 
 FloatArray = NDArray[np.float64]
 ROBOT_CONTYPE = 2  # robot geoms collide with the world (conaffinity 1) but not with each other
@@ -158,6 +158,12 @@ def robot_spec(
                 leg.torque_upper[k],
             )
 
+    armature = params.joint_armature_kgm2
+    if armature is None:
+        armature = joint_armature(robot.mass_kg, robot.hip_height_m)
+    damping = params.joint_damping_Nms
+    if damping is None:
+        damping = joint_damping(robot.mass_kg, robot.hip_height_m)
     bodies: dict[int, mujoco.MjsBody] = {}
     base_name = model.names[1]
     for j in range(1, model.njoints):
@@ -173,8 +179,8 @@ def robot_spec(
             )
             jtype, axis = _axis(model.joints[j])
             js = body.add_joint(name=name, type=jtype, axis=axis)
-            js.armature = params.joint_armature_kgm2
-            js.damping = [params.joint_damping_Nms, 0.0, 0.0]  # MuJoCo 4: polynomial coefficients
+            js.armature = armature
+            js.damping = [damping, 0.0, 0.0]  # MuJoCo 4: polynomial coefficients
             if name in limits:
                 lo, hi, tlo, thi = limits[name]
                 js.range = [float(lo), float(hi)]

@@ -128,3 +128,23 @@ def test_absent_meshes_are_one_note_naming_the_links(tmp_path):
     assert collision_notes(("base: unsupported geometry <capsule>",)) == [
         "collision shape: base: unsupported geometry <capsule>"
     ]
+
+
+def test_joint_armature_and_damping_scale_with_the_robot() -> None:
+    # m h^2 and m h^2 sqrt(g / h): go1 keeps the values it was tuned with, Solo-12 (2.5 kg)
+    # gets a seventh of them (the fixed 0.01 kg m^2 was three times its legs' own inertia).
+    from fistool.sim.params import SimParams, joint_armature, joint_damping
+
+    go1, solo = load_robot("go1"), load_robot("solo12")
+    assert joint_armature(go1.mass_kg, go1.hip_height_m) == pytest.approx(0.01, rel=0.03)
+    assert joint_damping(go1.mass_kg, go1.hip_height_m) == pytest.approx(0.1, rel=0.03)
+    for robot in (go1, solo):
+        m = robot_spec(robot).spec.compile()
+        legs = [m.joint(j).dofadr[0] for leg in robot.legs for j in leg.joint_names]
+        a = 0.012 * robot.mass_kg * robot.hip_height_m**2
+        assert np.allclose(m.dof_armature[legs], a)
+        assert np.allclose(
+            m.dof_damping[legs], a * 0.019 / 0.012 * (9.81 / robot.hip_height_m) ** 0.5
+        )
+    m = robot_spec(solo, SimParams(joint_armature_kgm2=0.02, joint_damping_Nms=0.0)).spec.compile()
+    assert np.allclose(m.dof_armature[6:], 0.02) and np.allclose(m.dof_damping[6:], 0.0)
