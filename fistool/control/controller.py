@@ -19,13 +19,13 @@ from numpy.typing import NDArray
 
 from fistool.control.balance import GRAVITY, ForceQP
 from fistool.control.gait import (
-    TROT_OFFSETS,
-    WALK_OFFSETS,
     ClockedScheduler,
     GaitContext,
     GaitScheduler,
     LegStatus,
     StandScheduler,
+    alternating_offsets,
+    wave_offsets,
 )
 from fistool.control.kinematics import Kinematics
 from fistool.control.params import ControllerParams
@@ -66,12 +66,13 @@ def make_scheduler(robot: RobotModel, p: ControllerParams) -> tuple[GaitSchedule
         sched = UtilityScheduler(robot, tables, p.utility, p.swing_time_s, tables_3d)
         sched.notes = [*how, *sched.notes]
         return sched, p.stance_time_s or 0.3
-    if p.kind == "baseline-trot":
+    hips = np.array([leg.hip_base for leg in robot.legs])
+    if p.kind == "baseline-trot":  # a hexapod's tripod gait
         st = p.stance_time_s or 0.3
-        offs = TROT_OFFSETS
-    else:
-        st = p.stance_time_s or 3.0 * p.swing_time_s
-        offs = WALK_OFFSETS
+        offs = alternating_offsets(hips)
+    else:  # one leg at a time: stance is the other legs' swings
+        st = p.stance_time_s or (len(names) - 1) * p.swing_time_s
+        offs = wave_offsets(hips)
     sched = ClockedScheduler(
         p.kind, offs, names, p.swing_time_s, st, p.start_delay_s, p.raibert_gain, max_step
     )

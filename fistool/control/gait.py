@@ -118,8 +118,34 @@ def raibert_target(ctx: GaitContext, leg: int, gain: float, max_step_m: float) -
     return np.array([hx + dx, hy + dy, float(status.liftoff_pos[2])])
 
 
-TROT_OFFSETS = {"LF": 0.0, "RH": 0.0, "RF": 0.5, "LH": 0.5}
-WALK_OFFSETS = {"LH": 0.0, "LF": 0.25, "RH": 0.5, "RF": 0.75}  # lateral-sequence walk
+def _side_ranks(hips: FloatArray) -> list[tuple[int, int, int]]:
+    """Per leg: side (0 left, 1 right), rank front to back on its side, legs on that side."""
+    side = [0 if y >= 0 else 1 for y in hips[:, 1]]
+    out = []
+    for k, s in enumerate(side):
+        mine = [j for j in range(len(side)) if side[j] == s]
+        order = sorted(mine, key=lambda j: -hips[j, 0])
+        out.append((s, order.index(k), len(mine)))
+    return out
+
+
+def alternating_offsets(hips: FloatArray) -> list[float]:
+    """Lift-off phases of two alternating supports: a leg is half a cycle from its neighbours
+    along its side and across (a quadruped's trot, a hexapod's tripod gait).
+
+    Args:
+        hips: ``(n_legs, 3)`` hip positions, base frame, m (x forward, y left).
+    """
+    return [0.5 * ((rank + s) % 2) for s, rank, _ in _side_ranks(hips)]
+
+
+def wave_offsets(hips: FloatArray) -> list[float]:
+    """Lift-off phases of a wave gait, one leg at a time: the left side hind to front, then the
+    right side (a quadruped's lateral-sequence walk LH, LF, RH, RF; a hexapod's wave)."""
+    n = len(hips)
+    ranks = _side_ranks(hips)
+    n_left = sum(1 for s, _, _ in ranks if s == 0)
+    return [((n_side - 1 - rank) + (n_left if s else 0)) / n for s, rank, n_side in ranks]
 
 
 class StandScheduler:
@@ -141,13 +167,13 @@ class ClockedScheduler:
     """Time-based gait: each leg lifts off at a fixed phase of a fixed period.
 
     The conventional baseline the utility controller is compared with. ``offsets`` gives each
-    leg's lift-off phase in [0, 1); the period is swing + stance time.
+    leg's lift-off phase in [0, 1), in leg order; the period is swing + stance time.
     """
 
     def __init__(
         self,
         name: str,
-        offsets: dict[str, float],
+        offsets: list[float],
         leg_names: tuple[str, ...],
         swing_time_s: float,
         stance_time_s: float,
@@ -156,7 +182,9 @@ class ClockedScheduler:
         max_step_m: float,
     ) -> None:
         self.name = name
-        self.offsets = [offsets.get(n, i / len(leg_names)) for i, n in enumerate(leg_names)]
+        if len(offsets) != len(leg_names):
+            raise ValueError(f"{len(offsets)} lift-off phases for {len(leg_names)} legs")
+        self.offsets = list(offsets)
         self.period = swing_time_s + stance_time_s
         self.start_s = start_s
         self.gain = raibert_gain
@@ -187,6 +215,8 @@ class ClockedScheduler:
 
 __all__ = [
     "ClockedScheduler",
+    "alternating_offsets",
+    "wave_offsets",
     "GaitContext",
     "GaitScheduler",
     "LegStatus",

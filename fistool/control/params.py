@@ -175,10 +175,13 @@ class ControllerParams:
     """Controller settings; defaults suit the bundled quadrupeds.
 
     Attributes:
-        kind: ``"stand" | "baseline-trot" | "baseline-walk" | "utility"``.
+        kind: ``"stand" | "baseline-trot" | "baseline-walk" | "utility"``. The clocked
+            baselines follow the leg count: ``baseline-trot`` alternates two supports (a
+            quadruped's trot, a hexapod's tripod), ``baseline-walk`` lifts one leg at a time
+            (a quadruped's lateral-sequence walk, a hexapod's wave).
         swing_time_s: nominal swing duration.
-        stance_time_s: nominal stance duration of the clocked gaits (default 0.3 s trot,
-            0.75 s walk).
+        stance_time_s: nominal stance duration of the clocked gaits (default 0.3 s for the
+            trot, ``(legs - 1) x swing_time_s`` for the walk: 0.75 s on a quadruped).
         step_height_m: swing apex height (default 0.25 x hip height).
         raibert_gain: velocity-error foot-placement gain, in units of sqrt(h/g).
         max_step_frac: largest touchdown distance from the hip, fraction of the hip height.

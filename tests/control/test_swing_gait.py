@@ -50,16 +50,20 @@ def go1():
     ],
 )
 def test_clocked_schedules_lift_legs_in_their_order(go1, kind, order):
-    c = Controller(go1, ControllerParams(kind=kind, start_delay_s=0.0))
-    s = _state(go1)
+    _lift_order(go1, kind, order)
+
+
+def _lift_order(robot, kind, order, ticks=800):
+    c = Controller(robot, ControllerParams(kind=kind, start_delay_s=0.0))
+    s = _state(robot)
     c.reset(s)
     events = []
-    for i in range(1, 800):
+    for i in range(1, ticks):
         s.t_s = i * 0.002
         before = [st.mode for st in c.legs]
         c.step(s, Command())
         lifted = {
-            go1.leg_names[k]
+            robot.leg_names[k]
             for k, st in enumerate(c.legs)
             if st.mode == SWING and before[k] == STANCE
         }
@@ -70,6 +74,26 @@ def test_clocked_schedules_lift_legs_in_their_order(go1, kind, order):
     period = c.scheduler.period
     first = [t for t, g in events if g == order[0]]
     assert np.allclose(np.diff(first[:3]), period, atol=0.003)
+    return c
+
+
+@pytest.mark.parametrize(
+    "kind, order",
+    [
+        ("baseline-trot", [{"L1", "L3", "R2"}, {"L2", "R1", "R3"}]),
+        ("baseline-walk", [{"L3"}, {"L2"}, {"L1"}, {"R3"}, {"R2"}, {"R1"}]),
+    ],
+)
+def test_a_hexapods_clocked_gaits_are_the_tripod_and_the_wave(tmp_path, kind, order):
+    from tests.robots import HEXAPOD, legged_urdf
+
+    urdf = tmp_path / "hex.urdf"
+    urdf.write_text(legged_urdf(HEXAPOD))
+    hexapod = load_robot(urdf)
+    c = _lift_order(hexapod, kind, order, ticks=2000)
+    # The wave's stance is the other five legs' swings.
+    expected = 0.3 if kind == "baseline-trot" else 5 * c.p.swing_time_s
+    assert c.stance_time_s == pytest.approx(expected)
 
 
 def test_swing_ends_without_contact_after_reaching_down(go1):
