@@ -8,7 +8,7 @@ from pathlib import Path
 from fistool.fis.io import check_writable, save_tables
 from fistool.fis.summary import format_summary
 from fistool.fis.tables import MAX_MIXED_3D, FISParams, FISTables, precompute
-from fistool.fis.threshold import format_band, marginal_utility_band
+from fistool.fis.threshold import format_band, marginal_utility_band, partner_set
 from fistool.robot import load_override, load_robot
 from fistool.robot.model import split_feet
 
@@ -59,7 +59,15 @@ def run_precompute(
         # The thresholds U*_bar can act at are a property of the robot: say them up front.
         if tables.mixed.size:
             neighbours = {leg.name: leg.neighbours for leg in model.legs}
-            summary += "\n\n" + format_band(marginal_utility_band(tables, neighbours))
+            sizes = {
+                leg.name: (
+                    1 + len(leg.neighbours),
+                    len(partner_set(model.leg_names, neighbours, leg.name)),
+                )
+                for leg in model.legs
+            }
+            band = marginal_utility_band(tables, neighbours)
+            summary += "\n\n" + format_band(band, group_sizes=sizes)
             if dims == 3:
                 summary += "\n(volumes of the 3D FIS: controller.utility.utility_dims = 3)"
         else:

@@ -2,24 +2,26 @@
 
 A leg passes layer 1 when its utility falls to ``U_bar``, and layer 3 only while its neighbours
 stand, so layer 2 (``U* < U*_bar``) decides only in the stance sets that hold the leg and its
-neighbours. On a quadruped that is three legs (its diagonal swinging) or four. Eq. (6) fixes
-the leg's U* there once the others' utilities are known, so the thresholds that can delay a
-lift-off follow from the tables alone, before any simulation:
+neighbours. On a quadruped that is three legs (its diagonal swinging) or four; on a hexapod
+three or four (a middle leg has three neighbours) up to six. Eq. (6) fixes the leg's U* there
+once the others' utilities are known, so the thresholds that can delay a lift-off follow from
+the tables alone, before any simulation:
 
-* ``three_fresh``: U* when the neighbours have just landed (U = 1), the least it can be with
-  three legs down;
-* ``three_spent``: U* when the neighbours are at ``U_bar`` too (neighbours held past ``U_bar``
+* ``nbrs_fresh``: U* with the leg and its neighbours down, the neighbours just landed (U = 1),
+  the least it can be there;
+* ``nbrs_spent``: the same with the neighbours at ``U_bar`` too (neighbours held past ``U_bar``
   by layer 3 push it higher, towards 1 as their FIS runs out);
-* ``four_fresh``: U* with all three others just landed;
-* ``pair_spent``: U* in a support of the leg and its diagonal, both at ``U_bar`` (layer 3 holds
-  that leg whatever U*_bar says, since its neighbours swing).
+* ``all_fresh``: U* with every leg down, the others just landed;
+* ``partners_spent``: U* in the support of the leg and its *partners* (legs neither it nor
+  each other neighbour: a quadruped's diagonal, a hexapod's tripod), all at ``U_bar`` (layer 3
+  holds that leg whatever U*_bar says, since its neighbours swing).
 
-U*_bar above ``three_spent`` delays a three-leg lift-off only while the other two stance legs
-are past ``U_bar`` themselves; below ``three_fresh`` it delays every one (the leg then stays
-until its own FIS has shrunk enough). For legs with the same FIS
-at the same position U* follows from Minkowski sums of copies, ``k A = A + ... + A``:
-``three_spent = 1 - (2/3)^2 = 0.556`` and ``pair_spent = 1 - (1/2)^2 = 0.75``, whatever the
-shape; with 3D volumes ``1 - (2/3)^3 = 0.704`` and ``1 - (1/2)^3 = 0.875``.
+U*_bar above ``nbrs_spent`` delays such a lift-off only while the neighbours are past ``U_bar``
+themselves; below ``nbrs_fresh`` it delays every one (the leg then stays until its own FIS has
+shrunk enough). For legs with the same FIS at the same position U* follows from Minkowski sums
+of copies, ``k A = A + ... + A``: with three legs ``nbrs_spent = 1 - (2/3)^2 = 0.556`` and in a
+pair ``partners_spent = 1 - (1/2)^2 = 0.75``, whatever the shape; with 3D volumes
+``1 - (2/3)^3 = 0.704`` and ``1 - (1/2)^3 = 0.875``; a tripod's ``1 - (2/3)^2`` again.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ from fistool.fis.sets import FORWARD, direction_index
 from fistool.fis.tables import FISTables
 from fistool.fis.utility import touchdown_position
 
-BAND_KEYS = ("three_fresh", "three_spent", "four_fresh", "pair_spent")
+BAND_KEYS = ("nbrs_fresh", "nbrs_spent", "all_fresh", "partners_spent")
 
 
 def utility_position(
@@ -82,7 +84,7 @@ def marginal_utility_band(
 
     Returns:
         Per leg, the U* values named in ``BAND_KEYS`` (NaN where the set does not exist, e.g.
-        ``pair_spent`` for a leg with no single non-neighbour).
+        ``partners_spent`` for a leg every other leg neighbours).
 
     Raises:
         ParameterError: 3D tables without mixed volumes, a threshold outside (0, 1), an unknown
@@ -117,38 +119,68 @@ def marginal_utility_band(
 
     out: dict[str, dict[str, float]] = {}
     for l, leg in enumerate(legs):
-        nb = {legs.index(n) for n in neighbours.get(leg, ())}
-        three = {l} | nb
-        rest = set(range(L)) - three
+        group = {l} | {legs.index(n) for n in neighbours.get(leg, ())}
         row = {k: float("nan") for k in BAND_KEYS}
-        if len(three) > 1:
-            row["three_fresh"] = u_star(l, three, False)
-            row["three_spent"] = u_star(l, three, True)
+        if len(group) > 1:
+            row["nbrs_fresh"] = u_star(l, group, False)
+            row["nbrs_spent"] = u_star(l, group, True)
         if L > 1:
-            row["four_fresh"] = u_star(l, set(range(L)), False)
-        if len(rest) == 1:
-            row["pair_spent"] = u_star(l, {l} | rest, True)
+            row["all_fresh"] = u_star(l, set(range(L)), False)
+        partners = partner_set(legs, neighbours, leg)
+        if len(partners) > 1:
+            row["partners_spent"] = u_star(l, {legs.index(n) for n in partners}, True)
         out[leg] = row
     return out
+
+
+def partner_set(
+    legs: Sequence[str], neighbours: Mapping[str, Sequence[str]], leg: str
+) -> tuple[str, ...]:
+    """``leg`` and its partners, in leg order: the largest set of legs holding ``leg`` in which
+    no two neighbour each other (a quadruped's diagonal pair, a hexapod's tripod); the first in
+    leg order among equals. Brute force over subsets: legged robots have few legs."""
+
+    def nbr(a: str, b: str) -> bool:
+        return b in neighbours.get(a, ()) or a in neighbours.get(b, ())
+
+    others = [o for o in legs if o != leg and not nbr(leg, o)]
+    best: tuple[str, ...] = (leg,)
+    for mask in range(1, 1 << len(others)):
+        pick = [o for k, o in enumerate(others) if mask >> k & 1]
+        if len(pick) + 1 <= len(best):
+            continue
+        if all(not nbr(a, b) for k, a in enumerate(pick) for b in pick[k + 1 :]):
+            best = tuple(x for x in legs if x == leg or x in pick)
+    return best
 
 
 def format_band(
     band: Mapping[str, Mapping[str, float]],
     utility_threshold: float = 0.15,
     touchdown_ratio: float = 0.9,
+    group_sizes: Mapping[str, tuple[int, int]] | None = None,
 ) -> str:
-    """Lines for the precompute summary: the U*_bar range where layer 2 can decide."""
+    """Lines for the precompute summary: the U*_bar range where layer 2 can decide.
+
+    ``group_sizes`` gives each leg's (leg and neighbours, leg and partners) counts, which name
+    the columns ("3 legs", "pair" on a quadruped; "tripod" on a hexapod); without it the
+    quadruped's names are used."""
+    n = len(band)
+    sizes = set((group_sizes or {}).values()) or {(3, 2)}
+    nb = {a for a, _ in sizes}
+    pa = {b for _, b in sizes}
+    nb_name = f"{nb.pop()} legs" if len(nb) == 1 else "leg+nbrs"
+    pa_name = {2: "pair", 3: "tripod"}.get(pa.pop(), "partners") if len(pa) == 1 else "partners"
+    cols = [f"{n} legs, fresh", f"{nb_name}, fresh", f"{nb_name}, spent", f"{pa_name}, spent"]
+    w = max(14, *(len(c) for c in cols))
     lines = [
         f"U* of a leg at U = {utility_threshold} (touchdown ratio {touchdown_ratio}) where layer 2 "
         "decides;",
-        "U*_bar above '3 legs, spent' delays a lift-off with three legs down only while the other",
-        f"two are past U = {utility_threshold} themselves",
-        f"{'leg':<4} {'4 legs, fresh':>14} {'3 legs, fresh':>14} {'3 legs, spent':>14} "
-        f"{'pair, spent':>12}",
+        f"U*_bar above '{cols[2]}' delays a lift-off with its neighbours down only while they",
+        f"are past U = {utility_threshold} themselves",
+        f"{'leg':<4} " + " ".join(f"{c:>{w}}" for c in cols),
     ]
     for leg, r in band.items():
-        lines.append(
-            f"{leg:<4} {r['four_fresh']:>14.2f} {r['three_fresh']:>14.2f} "
-            f"{r['three_spent']:>14.2f} {r['pair_spent']:>12.2f}"
-        )
+        vals = (r["all_fresh"], r["nbrs_fresh"], r["nbrs_spent"], r["partners_spent"])
+        lines.append(f"{leg:<4} " + " ".join(f"{v:>{w}.2f}" for v in vals))
     return "\n".join(lines)

@@ -60,11 +60,11 @@ def test_identical_legs_follow_the_cubic_closed_form(go1) -> None:  # type: igno
     T = precompute(go1, FISParams(n_nodes=NODES, dims=3))
     same_side = marginal_utility_band(T, {"LF": ["LH"], "LH": ["LF"]})
     for leg in ("LF", "LH"):
-        assert same_side[leg]["three_spent"] == pytest.approx(1 - (1 / 2) ** 3, abs=1e-6)
+        assert same_side[leg]["nbrs_spent"] == pytest.approx(1 - (1 / 2) ** 3, abs=1e-6)
     band = marginal_utility_band(T, {leg.name: leg.neighbours for leg in go1.legs})
     for row in band.values():
-        assert row["four_fresh"] < row["three_fresh"] < row["three_spent"] < row["pair_spent"]
-        assert row["three_spent"] == pytest.approx(1 - (2 / 3) ** 3, abs=0.01)
+        assert row["all_fresh"] < row["nbrs_fresh"] < row["nbrs_spent"] < row["partners_spent"]
+        assert row["nbrs_spent"] == pytest.approx(1 - (2 / 3) ** 3, abs=0.01)
 
 
 def test_3d_queries_refuse_what_needs_the_sagittal_tables(anymal_c_3d, go1, monkeypatch) -> None:  # type: ignore[no-untyped-def]

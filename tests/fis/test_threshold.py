@@ -33,8 +33,8 @@ def test_identical_legs_follow_the_closed_form(go1, go1_tables) -> None:  # type
     # so with all legs at the same U the areas go as k^2.
     band = marginal_utility_band(go1_tables, neighbours(go1))
     for row in band.values():
-        assert row["three_spent"] == pytest.approx(1 - (2 / 3) ** 2, abs=1e-6)
-        assert row["pair_spent"] == pytest.approx(0.75, abs=1e-6)
+        assert row["nbrs_spent"] == pytest.approx(1 - (2 / 3) ** 2, abs=1e-6)
+        assert row["partners_spent"] == pytest.approx(0.75, abs=1e-6)
 
 
 @pytest.mark.parametrize("direction", ["forward", "backward"])
@@ -54,10 +54,10 @@ def test_band_equals_explicit_sums(anymal_c, explicit_pfis, direction: str) -> N
             explicit_pfis(T, k, td[k], d) for k in three[1:]
         ]
         tired = [explicit_pfis(T, k, spent[k], d) for k in three]
-        assert band[leg]["three_fresh"] == pytest.approx(
+        assert band[leg]["nbrs_fresh"] == pytest.approx(
             marginal_utility_explicit(fresh, 1.0)[0], abs=1e-9
         )
-        assert band[leg]["three_spent"] == pytest.approx(
+        assert band[leg]["nbrs_spent"] == pytest.approx(
             marginal_utility_explicit(tired, 1.0)[0], abs=1e-9
         )
 
@@ -67,7 +67,7 @@ def test_band_is_ordered_and_in_range(anymal_c) -> None:  # type: ignore[no-unty
     robot, T = anymal_c
     for row in marginal_utility_band(T, neighbours(robot)).values():
         assert set(row) == set(BAND_KEYS)
-        v = [row["four_fresh"], row["three_fresh"], row["three_spent"], row["pair_spent"]]
+        v = [row["all_fresh"], row["nbrs_fresh"], row["nbrs_spent"], row["partners_spent"]]
         assert 0 < v[0] < v[1] < v[2] < v[3] < 1
 
 
@@ -91,3 +91,27 @@ def test_band_rejects_bad_input(go1, go1_tables, monkeypatch) -> None:  # type: 
     monkeypatch.setattr(tables_module, "MAX_MIXED_3D", 20)
     with pytest.raises(ParameterError, match="nodes"):
         marginal_utility_band(precompute(go1, FISParams(n_nodes=6, dims=3)), neighbours(go1))
+
+
+def test_a_hexapods_band_uses_its_tripods_and_names_them(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from fistool.fis.threshold import format_band, partner_set
+    from tests.robots import HEXAPOD, legged_urdf
+
+    urdf = tmp_path / "hex.urdf"
+    urdf.write_text(legged_urdf(HEXAPOD))
+    robot = load_robot(urdf)
+    nb = neighbours(robot)
+    assert nb["L2"] == ("L1", "L3", "R2")
+    tripods = {partner_set(robot.leg_names, nb, leg) for leg in robot.leg_names}
+    assert tripods == {("L1", "L3", "R2"), ("L2", "R1", "R3")}
+    band = marginal_utility_band(precompute(robot, FISParams(n_nodes=12)), nb)
+    # Six identical legs: a tripod at U_bar sums three copies (1 - (2/3)^2); a middle leg and
+    # its three neighbours four (1 - (3/4)^2); fresh neighbours leave it less.
+    for leg, row in band.items():
+        assert row["partners_spent"] == pytest.approx(1 - (2 / 3) ** 2, abs=1e-6)
+        k = 1 + len(nb[leg])
+        assert row["nbrs_spent"] == pytest.approx(1 - ((k - 1) / k) ** 2, abs=1e-6)
+        assert 0 < row["all_fresh"] < row["nbrs_fresh"] < row["nbrs_spent"]
+    sizes = {leg: (1 + len(nb[leg]), 3) for leg in nb}
+    header = format_band(band, group_sizes=sizes).splitlines()[3]
+    assert "6 legs, fresh" in header and "tripod, spent" in header and "nan" not in header

@@ -149,7 +149,8 @@ class UtilityScheduler:
         self.notes = self._threshold_notes()
 
     def _threshold_notes(self) -> list[str]:
-        """Say so when U*_bar is above the three-leg U* band (it then acts on held-back legs only)."""
+        """Say so when U*_bar is above the U* band of a leg and its neighbours (it then acts on
+        held-back legs only)."""
         p, n = self.p, len(self.robot.legs)
         if n < 3 or not 0 < p.utility_threshold < 1:
             return []
@@ -162,16 +163,19 @@ class UtilityScheduler:
                 for k, name in enumerate(self.robot.leg_names)
             },
         )
-        lo = min(r["three_fresh"] for r in band.values())
-        hi = max(r["three_spent"] for r in band.values())
+        lo = min(r["nbrs_fresh"] for r in band.values())
+        hi = max(r["nbrs_spent"] for r in band.values())
         if not p.marginal_utility_threshold > hi:
             return []
+        sizes = {1 + len(leg.neighbours) for leg in self.robot.legs}
+        words = {2: "two", 3: "three", 4: "four"}
+        where = f"{words.get(k := sizes.pop(), k)}-leg" if len(sizes) == 1 else "neighbour-set"
         return [
             f"controller.utility.marginal_utility_threshold {p.marginal_utility_threshold} is "
-            f"above {self.robot.name}'s three-leg U* band ({lo:.2f}-{hi:.2f} at U = "
+            f"above {self.robot.name}'s {where} U* band ({lo:.2f}-{hi:.2f} at U = "
             f"{p.utility_threshold}{', 3D volumes' if self._dims_u == 3 else ''}; "
             f"`fistool precompute {self.robot.name}`): layer 2 delays a lift-off "
-            "with three legs down only while the other two are past U_bar themselves"
+            "with a leg's neighbours down only while they are past U_bar themselves"
         ]
 
     @property
