@@ -30,7 +30,8 @@ class QueryResult:
     """One tick's answer.
 
     Attributes:
-        utility: ``(L,)`` U per leg (eq. 7); NaN for legs not in stance.
+        utility: ``(L,)`` U per leg (eq. 7), clipped to [0, 1] (a foot ahead of its touchdown
+            point has all of its FIS left); NaN for legs not in stance.
         marginal_utility: ``(L,)`` U* per leg (eq. 6) among the stance legs; NaN off stance.
         inside: whether the desired impulse lies in the combined FIS (None if none asked).
         margin_Ns: signed distance of the impulse to the nearest edge line of the combined FIS,
@@ -142,7 +143,9 @@ def utilities_kernel(
             + 2 * (1 - t0) * t0 * C[r0, r0 + 1]
             + t0 * t0 * C[r0 + 1, r0 + 1]
         )  # A(P_l(x_touchdown))
-        U[l] = own / (dt[l] * dt[l]) / ref if ref > 0 else 0.0
+        # Bounded: a foot ahead of where it landed (it slid, or a sweep's end clamps the
+        # table) still has at most all of its FIS to give.
+        U[l] = min(max(own / (dt[l] * dt[l]) / ref, 0.0), 1.0) if ref > 0 else 0.0
     return total
 
 
@@ -208,7 +211,7 @@ def utilities_kernel_3d(
         own = _cubic_pair(C, R[k], w[k], w[S + k])
         r0, t0 = table_row(x0, delta, N, L, l, touchdown_x[l], direction[l])
         ref = _cubic_pair(C, r0, 1.0 - t0, t0)  # V(P_l(x_touchdown))
-        U[l] = own / (dt[l] ** 3) / ref if ref > 0 else 0.0
+        U[l] = min(max(own / (dt[l] ** 3) / ref, 0.0), 1.0) if ref > 0 else 0.0
     return total
 
 

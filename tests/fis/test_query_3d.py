@@ -47,9 +47,10 @@ def test_u_and_u_star_equal_explicit_sums(anymal_c_3d, explicit_pfis, direction:
         np.testing.assert_allclose(
             res.marginal_utility[legs], marginal_utility_explicit(P, dt[legs]), atol=1e-9
         )
+        # U is the explicit volume ratio, bounded by 1 (a foot ahead of its touchdown point).
         for k, l in enumerate(legs):
             ref = volume(explicit_pfis(T, l, td[l], direction))
-            assert res.utility[l] == pytest.approx(volume(P[k]) / ref, rel=1e-9)
+            assert res.utility[l] == pytest.approx(min(volume(P[k]) / ref, 1.0), rel=1e-9)
         assert np.isnan(res.utility[~stance]).all()
 
 

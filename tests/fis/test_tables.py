@@ -92,6 +92,11 @@ def test_utility_is_one_at_touchdown_and_non_increasing(go1_tables) -> None:  # 
     x = T.x[:, 20].copy()
     res = q.evaluate(np.ones(4, bool), x, x, 0, 0.02)
     assert res.utility == pytest.approx(np.ones(4))
+    # A foot ahead of where it landed (moving forward, the sweep runs to smaller x) would have
+    # more than its touchdown FIS: U stays 1 (issue 15: a hexapod's U reached 7.75).
+    ahead = q.evaluate(np.ones(4, bool), T.x[:, 25].copy(), x, 0, 0.02)
+    assert ahead.utility == pytest.approx(np.ones(4))
+    assert FISQuery(T).evaluate(np.ones(4, bool), T.x[:, 5].copy(), x, 0, 0.02).utility.max() < 1
 
 
 def test_marginal_utility_single_leg_and_range(go1_tables) -> None:  # type: ignore[no-untyped-def]
