@@ -18,6 +18,12 @@
   ``lateral-sequence walk`` / ``diagonal-sequence walk`` (4 beats; lateral when the fore leg of
   the reference side follows the reference hind leg within half a stride, limb phase of ``LF``
   in (0, 0.5)), else ``irregular``.
+- **Hexapod classes** (legs ``L1``-``L3``, ``R1``-``R3``, front to back; reference leg ``L3``):
+  ``stand`` and ``irregular`` as above, ``pronk`` (one beat), ``tripod`` (``L1 R2 L3`` in phase,
+  ``R1 L2 R3`` in phase, the two apart: 2 beats), ``tetrapod`` (3 beats of two legs each),
+  ``wave`` and ``ripple`` (6 beats, each side's legs landing back to front with contralateral
+  legs half a stride apart; each leg lands 1/6 of a stride after the one behind it in a wave,
+  1/3 in a ripple, within ``phase_tol``), else ``irregular``.
 """
 
 from __future__ import annotations
@@ -37,9 +43,15 @@ GAITS = (
     "pace",
     "bound",
     "pronk",
+    "tripod",
+    "tetrapod",
+    "ripple",
+    "wave",
     "irregular",
 )
 REFERENCE_LEG = "LH"
+HEXAPOD_LEGS = ("L1", "L2", "L3", "R1", "R2", "R3")
+HEXAPOD_REFERENCE_LEG = "L3"
 
 
 @dataclass(frozen=True)
@@ -104,11 +116,57 @@ def classify(
     return "irregular"
 
 
+def classify_hexapod(
+    phases: dict[str, float], p: GaitParams | None = None, touchdowns: dict[str, int] | None = None
+) -> str:
+    """Gait class of one stride of a hexapod from its six limb phases (module docstring)."""
+    p = p or GaitParams()
+    legs = HEXAPOD_LEGS
+    if touchdowns is not None and all(touchdowns.get(l, 0) == 0 for l in legs):
+        return "stand"
+    if any(np.isnan(phases.get(l, np.nan)) for l in legs):
+        return "irregular"
+    if touchdowns is not None and any(touchdowns.get(l, 0) > 1 for l in legs):
+        return "irregular"
+
+    def inph(*names: str) -> bool:
+        return all(circ_dist(phases[a], phases[b]) < p.phase_tol for a in names for b in names)
+
+    ph = [phases[l] for l in legs]
+    beats = count_beats(ph, p.beat_tol)
+    if beats == 1:
+        return "pronk"
+    if beats == 2 and inph("L1", "R2", "L3") and inph("R1", "L2", "R3"):
+        return "tripod"
+    if beats == 3 and all(
+        sum(1 for b in legs if circ_dist(phases[a], phases[b]) < p.beat_tol) == 2 for a in legs
+    ):
+        return "tetrapod"
+    if beats == 6 and all(
+        abs(circ_dist(phases[f"L{i}"], phases[f"R{i}"]) - 0.5) < p.phase_tol for i in (1, 2, 3)
+    ):
+        # Each leg's touchdown after the one behind it on its side, in [0, 1).
+        lags = [(phases[f"{s}{i}"] - phases[f"{s}{i + 1}"]) % 1.0 for s in "LR" for i in (1, 2)]
+        for name, lag in (("wave", 1 / 6), ("ripple", 1 / 3)):
+            if all(abs(x - lag) < p.phase_tol for x in lags):
+                return name
+    return "irregular"
+
+
+def _reference(legs: list[str], p: GaitParams) -> str:
+    if p.reference_leg in legs:
+        return p.reference_leg
+    if set(HEXAPOD_LEGS) <= set(legs):
+        return HEXAPOD_REFERENCE_LEG
+    return legs[-1]
+
+
 def strides(events: pd.DataFrame, legs: list[str], p: GaitParams | None = None) -> pd.DataFrame:
     """One row per stride of the reference leg: ``start_s, end_s, period_s``, and per leg
     ``duty.<leg>``, ``phase.<leg>``, ``touchdowns.<leg>``, then ``beats``, ``order`` and ``gait``."""
     p = p or GaitParams()
-    ref = p.reference_leg if p.reference_leg in legs else legs[-1]
+    ref = _reference(legs, p)
+    hexapod = len(legs) == 6 and set(legs) == set(HEXAPOD_LEGS)
     td = {
         leg: np.sort(events[(events["leg"] == leg)]["touchdown_s"].dropna().to_numpy())
         for leg in legs
@@ -141,7 +199,12 @@ def strides(events: pd.DataFrame, legs: list[str], p: GaitParams | None = None) 
         row["order"] = " ".join(
             l for l in sorted(legs, key=lambda l: phases[l] if not np.isnan(phases[l]) else 9)
         )
-        row["gait"] = classify(phases, p, counts) if len(legs) == 4 else "irregular"
+        if len(legs) == 4:
+            row["gait"] = classify(phases, p, counts)
+        elif hexapod:
+            row["gait"] = classify_hexapod(phases, p, counts)
+        else:
+            row["gait"] = "irregular"
         rows.append(row)
     return pd.DataFrame(rows)
 

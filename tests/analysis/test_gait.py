@@ -28,7 +28,7 @@ def synthetic_state(phases, duty, period=0.6, duration=6.0, jitter=0.0, seed=0, 
     rng = np.random.default_rng(seed)
     t = np.arange(int(duration * RATE)) / RATE
     cols = {}
-    for leg in LEGS:
+    for leg in phases:
         c = np.zeros(len(t), dtype=bool)
         if stand:
             c[:] = True
@@ -104,3 +104,49 @@ def test_beats_and_classes_on_phases_directly():
     assert count_beats([0.0, 0.25, 0.5, 0.75], 0.1) == 4
     assert count_beats([0.97, 0.02, 0.5, 0.5], 0.1) == 2  # wraps around
     assert classify({"LF": np.nan, "RF": 0.5, "LH": 0.0, "RH": 0.5}) == "irregular"
+
+
+HEX = ["L1", "L2", "L3", "R1", "R2", "R3"]
+HEXAPOD_GAITS = {
+    # touchdown phase of each leg relative to L3, duty factor
+    "tripod": ({"L1": 0.0, "R2": 0.0, "L3": 0.0, "R1": 0.5, "L2": 0.5, "R3": 0.5}, 0.55, 2),
+    "tetrapod": (
+        {"L3": 0.0, "R2": 0.0, "L2": 1 / 3, "R1": 1 / 3, "L1": 2 / 3, "R3": 2 / 3},
+        0.7,
+        3,
+    ),
+    "wave": (
+        {"L3": 0.0, "L2": 1 / 6, "L1": 2 / 6, "R3": 3 / 6, "R2": 4 / 6, "R1": 5 / 6},
+        5 / 6,
+        6,
+    ),
+    "ripple": (
+        {"L3": 0.0, "L2": 1 / 3, "L1": 2 / 3, "R3": 0.5, "R2": 5 / 6, "R1": 1 / 6},
+        0.65,
+        6,
+    ),
+}
+
+
+@pytest.mark.parametrize("gait", list(HEXAPOD_GAITS))
+@pytest.mark.parametrize("jitter", [0.0, 0.01])
+def test_hexapod_gaits_classify(gait, jitter):
+    phases, duty, beats = HEXAPOD_GAITS[gait]
+    state = synthetic_state(phases, duty, period=0.9, duration=9.0, jitter=jitter, seed=7)
+    ev = contact_events(state, ContactParams())
+    g = segment_gait(strides(ev, HEX), HEX, 0.0, 9.0, ev)
+    assert g["gait"] == gait, g["gait_counts"]
+    assert g["beats"] == beats
+
+
+def test_hexapod_strides_are_the_left_hind_legs_and_odd_gaits_irregular():
+    from fistool.analysis.gait import classify_hexapod
+
+    phases, duty, _ = HEXAPOD_GAITS["tripod"]
+    ev = contact_events(synthetic_state(phases, duty, period=0.9, duration=9.0))
+    st = strides(ev, HEX)
+    assert (st["phase.L3"] == 0).all() and len(st) >= 8
+    # Each side landing back to front a quarter stride apart (four beats) is no named gait.
+    odd = {"L3": 0.0, "L2": 0.25, "L1": 0.5, "R3": 0.5, "R2": 0.75, "R1": 0.0}
+    assert classify_hexapod(odd) == "irregular"
+    assert classify_hexapod({**phases, "L1": np.nan}) == "irregular"
