@@ -512,3 +512,31 @@ def test_under_the_attitude_term_a_diagonal_partner_lifts_with_its_leg(go1, gain
     else:
         assert sorted(out) == [0, 3] and s.rule[3] == RULE_SWING
     assert s.rule[1] == s.rule[2] == RULE_MARGINAL_HIGH  # LF's neighbours: needed now
+
+
+def test_partners_form_a_support_no_two_of_which_neighbour() -> None:
+    # From a square stance every leg landed together: a hexapod's leg takes its tripod, not
+    # every leg it does not neighbour (L1 does not neighbour R3, but R3 neighbours L3).
+    from fistool.control.utility.onset import _partners
+
+    names = ["L1", "L2", "L3", "R1", "R2", "R3"]
+    nbrs = {"L1": "L2 R1", "L2": "L1 L3 R2", "L3": "L2 R3", "R1": "R2 L1", "R2": "R1 R3 L2"}
+    nbrs["R3"] = "R2 L3"
+    nb = np.full((6, 3), -1, dtype=np.int64)
+    for k, leg in enumerate(names):
+        for i, m in enumerate(nbrs[leg].split()):
+            nb[k, i] = names.index(m)
+    for since in (np.zeros(6), np.array([0.0, 0.3, 0.0, 0.3, 0.0, 0.3])):
+        P = _partners(since, nb, 0.075)
+        got = {tuple(n for j, n in enumerate(names) if P[k, j]) for k in range(6)}
+        assert got == {("L1", "L3", "R2"), ("L2", "R1", "R3")}
+    # A leg landed late is no partner; a quadruped's diagonal is its only one.
+    P = _partners(np.array([0.0, 0.0, 0.0, 0.0, 0.2, 0.0]), nb, 0.075)
+    assert [n for j, n in enumerate(names) if P[0, j]] == ["L1", "L3"]
+    quad = np.array([[1, 2], [0, 3], [0, 3], [1, 2]], dtype=np.int64)
+    assert _partners(np.zeros(4), quad, 0.075).astype(int).tolist() == [
+        [1, 0, 0, 1],
+        [0, 1, 1, 0],
+        [0, 1, 1, 0],
+        [1, 0, 0, 1],
+    ]

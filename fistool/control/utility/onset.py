@@ -102,18 +102,46 @@ def _support_miss(
 def _partners(
     since_s: FloatArray, neighbours: NDArray[np.int64], together_s: float
 ) -> NDArray[np.bool_]:
-    """``(n, n)``: legs j that share leg k's stance: landed within ``together_s`` of it and not
-    its neighbours (which layer 3 keeps from swinging with it): a trot's diagonal pair, a
-    hexapod's tripod. Each leg is its own partner."""
+    """``(n, n)``: legs j that share leg k's stance: landed within ``together_s`` of it, and
+    with it the largest set of such legs no two of which neighbour each other (layer 3 keeps
+    neighbours from swinging together): a trot's diagonal pair, a hexapod's tripod. Among sets
+    of that size, the one whose touchdowns lie closest to k's. Each leg is its own partner.
+
+    From a square stance every leg landed together; without the second condition a hexapod's
+    front leg took the three legs it does not neighbour (both hind legs among them, which
+    neighbour each other) as one support with it."""
     n = len(since_s)
     out = np.zeros((n, n), dtype=np.bool_)
+    nbr = np.zeros((n, n), dtype=np.bool_)
     for k in range(n):
-        for j in range(n):
-            out[k, j] = abs(since_s[j] - since_s[k]) < together_s
         for j in neighbours[k]:
             if j >= 0:
-                out[k, j] = False
+                nbr[k, j] = True
+                nbr[j, k] = True
+    cand = np.empty(n, dtype=np.int64)
+    for k in range(n):
         out[k, k] = True
+        m = 0
+        for j in range(n):
+            if j != k and not nbr[k, j] and abs(since_s[j] - since_s[k]) < together_s:
+                cand[m] = j
+                m += 1
+        m = min(m, 12)  # 4096 subsets at most; legged robots have far fewer candidates
+        best, best_size, best_cost = 0, 0, math.inf
+        for mask in range(1 << m):
+            size, cost, ok = 0, 0.0, True
+            for a in range(m):
+                if mask >> a & 1:
+                    size += 1
+                    cost += abs(since_s[cand[a]] - since_s[k])
+                    for b in range(a):
+                        if mask >> b & 1 and nbr[cand[a], cand[b]]:
+                            ok = False
+            if ok and (size > best_size or (size == best_size and cost < best_cost)):
+                best, best_size, best_cost = mask, size, cost
+        for a in range(m):
+            if best >> a & 1:
+                out[k, cand[a]] = True
     return out
 
 
