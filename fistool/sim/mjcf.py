@@ -158,12 +158,9 @@ def robot_spec(
                 leg.torque_upper[k],
             )
 
-    armature = params.joint_armature_kgm2
-    if armature is None:
-        armature = joint_armature(robot.mass_kg, robot.hip_height_m)
-    damping = params.joint_damping_Nms
-    if damping is None:
-        damping = joint_damping(robot.mass_kg, robot.hip_height_m)
+    # Each joint's own inertia at the standing posture, which the derived armature and
+    # damping scale with.
+    own = np.diag(pin.crba(model, model.createData(), robot.q_standing)).copy()
     bodies: dict[int, mujoco.MjsBody] = {}
     base_name = model.names[1]
     for j in range(1, model.njoints):
@@ -179,7 +176,12 @@ def robot_spec(
             )
             jtype, axis = _axis(model.joints[j])
             js = body.add_joint(name=name, type=jtype, axis=axis)
-            js.armature = armature
+            v = model.joints[j].idx_v
+            inertia = float(own[v : v + model.joints[j].nv].max())
+            armature = params.joint_armature_kgm2
+            damping = params.joint_damping_Nms
+            js.armature = joint_armature(inertia) if armature is None else armature
+            damping = joint_damping(inertia, robot.hip_height_m) if damping is None else damping
             js.damping = [damping, 0.0, 0.0]  # MuJoCo 4: polynomial coefficients
             if name in limits:
                 lo, hi, tlo, thi = limits[name]

@@ -32,26 +32,30 @@ class SimParams:
     solver_iterations: Annotated[int, Bounds(1, 1000)] = 50
 
 
-# Dimensionless coefficients of the joint constants below, chosen so that go1 (13.1 kg, hip
-# height 0.254 m), on which the fixed 0.01 kg m^2 and 0.1 N m s were tuned, keeps them.
-ARMATURE_COEFF = 0.012
-DAMPING_COEFF = 0.019
+# Fractions of each joint's own inertia (module functions below).
+ARMATURE_FRAC = 0.15
+DAMPING_FRAC = 1.0
 GRAVITY = 9.81
 
 
-def joint_armature(mass_kg: float, hip_height_m: float) -> float:
-    """Reflected rotor inertia of a joint: ``0.012 m h^2`` (robot mass m, hip height h).
+def joint_armature(joint_inertia_kgm2: float) -> float:
+    """Reflected rotor inertia of a joint: 0.15 times the inertia the joint itself moves (the
+    diagonal of the joint-space mass matrix at the standing posture), kg m^2.
 
-    An inertia scales as mass times length squared; a fixed value sized for a 13 kg robot
-    dominated a 2 kg robot's legs (0.01 kg m^2 is three times Solo-12's thigh and shank about
-    the hip), so its swings lagged and it fell. ``0.012 m h^2`` gives 0.0014 kg m^2 on Solo-12,
-    0.01 on go1, 0.18 on anymal_c (ANYdrive's rotor at its 50:1 gear is of that order) and 0.1
-    on Cheetah 3 (45 kg, 0.5 m).
+    It is inertia the controller's model does not have, so it is kept a small, equal share of
+    every robot's legs. One fixed value cannot be: 0.01 kg m^2, sized for a 13 kg robot, is four
+    times Solo-12's hip inertia and twenty times its knee's (its swings lagged, and it fell).
+    Scaled with the robot's mass and size (``0.012 m h^2``, go1 keeping 0.01), anymal_c's
+    shanks got eleven times their own inertia and it fell on the leash and with an injured leg
+    in every seed; at 0.6 of each joint's inertia it still fell with the injured leg, at 0.3
+    in one seed of three, at 0.15 in none. On go1 this is 0.0025 kg m^2 at the hips and 0.0009
+    at the knees, on anymal_c 0.033-0.042 and 0.0024, on Solo-12 0.0004 and 0.00008.
     """
-    return ARMATURE_COEFF * mass_kg * hip_height_m**2
+    return ARMATURE_FRAC * joint_inertia_kgm2
 
 
-def joint_damping(mass_kg: float, hip_height_m: float) -> float:
-    """Viscous joint damping: ``0.019 m h^2 sqrt(g / h)``, the armature's scaling over the
-    robot's time scale ``sqrt(h / g)`` (0.1 N m s on go1, 0.015 on Solo-12, 1.2 on anymal_c)."""
-    return DAMPING_COEFF * mass_kg * hip_height_m**2 * (GRAVITY / hip_height_m) ** 0.5
+def joint_damping(joint_inertia_kgm2: float, hip_height_m: float) -> float:
+    """Viscous joint damping: the joint's own inertia over the robot's time scale
+    ``sqrt(h / g)`` (hip height h), N m s/rad: 0.1 on go1's hips (the fixed value it was tuned
+    with), 0.035 on its knees, 1.2 on anymal_c's hips."""
+    return DAMPING_FRAC * joint_inertia_kgm2 * (GRAVITY / hip_height_m) ** 0.5

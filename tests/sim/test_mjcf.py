@@ -130,21 +130,27 @@ def test_absent_meshes_are_one_note_naming_the_links(tmp_path):
     ]
 
 
-def test_joint_armature_and_damping_scale_with_the_robot() -> None:
-    # m h^2 and m h^2 sqrt(g / h): go1 keeps the values it was tuned with, Solo-12 (2.5 kg)
-    # gets a seventh of them (the fixed 0.01 kg m^2 was three times its legs' own inertia).
-    from fistool.sim.params import SimParams, joint_armature, joint_damping
+def test_joint_armature_and_damping_scale_with_each_joints_inertia() -> None:
+    # 0.15 of the inertia each joint moves standing, and that over sqrt(h / g): a fixed
+    # 0.01 kg m^2 was four times Solo-12's hip inertia (it fell); go1's hips keep their tuned
+    # 0.1 N m s of damping.
+    from fistool.sim.params import SimParams
 
     go1, solo = load_robot("go1"), load_robot("solo12")
-    assert joint_armature(go1.mass_kg, go1.hip_height_m) == pytest.approx(0.01, rel=0.03)
-    assert joint_damping(go1.mass_kg, go1.hip_height_m) == pytest.approx(0.1, rel=0.03)
     for robot in (go1, solo):
         m = robot_spec(robot).spec.compile()
-        legs = [m.joint(j).dofadr[0] for leg in robot.legs for j in leg.joint_names]
-        a = 0.012 * robot.mass_kg * robot.hip_height_m**2
-        assert np.allclose(m.dof_armature[legs], a)
-        assert np.allclose(
-            m.dof_damping[legs], a * 0.019 / 0.012 * (9.81 / robot.hip_height_m) ** 0.5
-        )
+        M = np.diag(pin.crba(robot.model, robot.model.createData(), robot.q_standing))
+        for leg in robot.legs:
+            for j in leg.joint_names:
+                dof = m.joint(j).dofadr[0]
+                own = M[robot.model.joints[robot.model.getJointId(j)].idx_v]
+                assert m.dof_armature[dof] == pytest.approx(0.15 * own, rel=1e-9)
+                w = (9.81 / robot.hip_height_m) ** 0.5
+                assert np.ravel(m.dof_damping[dof])[0] == pytest.approx(own * w, rel=1e-9)
+    hip = robot_spec(go1).spec.compile().joint(go1.legs[0].joint_names[1]).dofadr[0]
+    assert np.ravel(robot_spec(go1).spec.compile().dof_damping[hip])[0] == pytest.approx(
+        0.1, rel=0.05
+    )
+    assert robot_spec(solo).spec.compile().dof_armature[6:].max() < 0.001
     m = robot_spec(solo, SimParams(joint_armature_kgm2=0.02, joint_damping_Nms=0.0)).spec.compile()
     assert np.allclose(m.dof_armature[6:], 0.02) and np.allclose(m.dof_damping[6:], 0.0)
