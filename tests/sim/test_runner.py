@@ -236,3 +236,34 @@ def test_the_run_and_its_analysis_count_the_same_steps(tmp_path, scenario, robot
     lr = run_and_log(scenario, ["duration_s=6"], robot=robot, out=tmp_path / "r.mcap")
     assert lr.summary.steps == analyze(lr.log_path).summary["steps"]
     assert sum(lr.summary.steps.values()) > 10
+
+
+@pytest.mark.parametrize(
+    ("controller", "gait"), [("baseline-trot", "tripod"), ("utility", "tripod")]
+)
+def test_a_generated_hexapod_walks_in_a_tripod(tmp_path, controller, gait):
+    # A 3 kg hexapod (tests/robots.py) walks with the clocked tripod and with leg utility,
+    # whose partners are its tripods; U stays in [0, 1] (it reached 5.98 before it was bounded).
+    from fistool.analysis.report import analyze
+    from fistool.log.record import run_and_log
+    from tests.robots import HEXAPOD, legged_urdf
+
+    urdf = tmp_path / "hexapod.urdf"
+    urdf.write_text(legged_urdf(HEXAPOD))
+    sets = [
+        "duration_s=5",
+        "command=[{t_s=0.5, vx_mps=0.2}]",
+        "controller.utility.fis_nodes_3d=8",  # a 6-leg mixed-volume tensor at 16 takes 5-9 s
+    ]
+    lr = run_and_log("trot", sets, robot=str(urdf), controller=controller, out=tmp_path / "h.mcap")
+    assert not lr.summary.fell and min(lr.summary.steps.values()) >= 6
+    rep = analyze(lr.log_path)
+    walk = rep.summary["segments"][1]
+    assert walk["gait"] == gait and walk["speed_mps"] == pytest.approx(0.2, rel=0.2)
+    if controller == "utility":
+        from fistool.log.frames import load_frames
+
+        f = load_frames(lr.log_path, topics=("/state",)).frames["/state"]
+        U = f[[c for c in f.columns if c.endswith(".utility") and c.startswith("ctrl.legs.")]]
+        assert U.notna().any().all() and float(np.nanmax(U.to_numpy())) <= 1.0
+        assert float(np.nanmin(U.to_numpy())) >= 0.0
