@@ -12,6 +12,10 @@ Quick use from a notebook::
 import importlib
 from typing import TYPE_CHECKING, Any
 
+from fistool.kernel_cache import drop_stale_kernel_caches
+
+drop_stale_kernel_caches()
+
 # Names resolve on first use (PEP 562), so `import fistool` and the CLI start instantly and
 # an interrupt during start-up reaches the CLI's handler; type checkers see the real imports.
 _EXPORTS = {
