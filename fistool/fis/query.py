@@ -136,7 +136,8 @@ def utilities_kernel(
         l = legs[k]
         a, b, r = w[k], w[S + k], R[k]
         own = a * a * C[r, r] + 2.0 * a * b * C[r, r + 1] + b * b * C[r + 1, r + 1]
-        Us[l] = 1.0 - (total - 2.0 * (wy[k] + wy[S + k]) + own) / total if total > 0 else 0.0
+        rest = (total - 2.0 * (wy[k] + wy[S + k]) + own) / total if total > 0 else 1.0
+        Us[l] = min(max(1.0 - rest, 0.0), 1.0)  # a fraction; rounding strays past 1 by 1e-16
         r0, t0 = table_row(x0, delta, N, L, l, touchdown_x[l], direction[l])
         ref = (
             (1 - t0) ** 2 * C[r0, r0]
@@ -207,7 +208,7 @@ def utilities_kernel_3d(
     for k in range(S):
         l = legs[k]
         rest = _cubic(C, R, w, k)
-        Us[l] = 1.0 - rest / total if total > 0 else 0.0
+        Us[l] = min(max(1.0 - rest / total, 0.0), 1.0) if total > 0 else 0.0
         own = _cubic_pair(C, R[k], w[k], w[S + k])
         r0, t0 = table_row(x0, delta, N, L, l, touchdown_x[l], direction[l])
         ref = _cubic_pair(C, r0, 1.0 - t0, t0)  # V(P_l(x_touchdown))

@@ -27,6 +27,14 @@ from fistool.geometry import contains
 rng = np.random.default_rng(3)
 
 
+@pytest.fixture(autouse=True)
+def _fresh_rng() -> None:
+    # Each test draws the same numbers whatever ran before it (pytest-xdist spreads tests
+    # over workers in no fixed order).
+    global rng
+    rng = np.random.default_rng(3)
+
+
 def test_table_volumes_equal_explicit_sums(go1_tables) -> None:  # type: ignore[no-untyped-def]
     T = go1_tables
     for l, leg in enumerate(T.legs[:2]):

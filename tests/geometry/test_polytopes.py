@@ -28,6 +28,14 @@ from fistool.geometry import (
 rng = np.random.default_rng(7)
 
 
+@pytest.fixture(autouse=True)
+def _fresh_rng() -> None:
+    # Each test draws the same numbers whatever ran before it (pytest-xdist spreads tests
+    # over workers in no fixed order).
+    global rng
+    rng = np.random.default_rng(7)
+
+
 def random_polygon(n: int = 7, center: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
     P = rng.normal(size=(n, 2)) + np.asarray(center)
     return order_ccw(P[ConvexHull(P).vertices])
