@@ -79,18 +79,28 @@ def count_beats(phases: list[float], tol: float) -> int:
     return max(breaks, 1)
 
 
-def classify(
-    phases: dict[str, float], p: GaitParams | None = None, touchdowns: dict[str, int] | None = None
-) -> str:
-    """Gait class of one stride from the four limb phases (``nan``: the leg did not step)."""
-    p = p or GaitParams()
-    legs = ("LF", "RF", "LH", "RH")
+def _screen(
+    legs: tuple[str, ...], phases: dict[str, float], touchdowns: dict[str, int] | None
+) -> str | None:
+    """``stand`` (no leg touched down), ``irregular`` (a leg did not step, or stepped twice),
+    or None: a stride whose phases a class can be read from."""
     if touchdowns is not None and all(touchdowns.get(l, 0) == 0 for l in legs):
         return "stand"
     if any(np.isnan(phases.get(l, np.nan)) for l in legs):
         return "irregular"
     if touchdowns is not None and any(touchdowns.get(l, 0) > 1 for l in legs):
         return "irregular"
+    return None
+
+
+def classify(
+    phases: dict[str, float], p: GaitParams | None = None, touchdowns: dict[str, int] | None = None
+) -> str:
+    """Gait class of one stride from the four limb phases (``nan``: the leg did not step)."""
+    p = p or GaitParams()
+    legs = ("LF", "RF", "LH", "RH")
+    if (screened := _screen(legs, phases, touchdowns)) is not None:
+        return screened
 
     def inph(a: str, b: str) -> bool:
         return circ_dist(phases[a], phases[b]) < p.phase_tol
@@ -122,12 +132,8 @@ def classify_hexapod(
     """Gait class of one stride of a hexapod from its six limb phases (module docstring)."""
     p = p or GaitParams()
     legs = HEXAPOD_LEGS
-    if touchdowns is not None and all(touchdowns.get(l, 0) == 0 for l in legs):
-        return "stand"
-    if any(np.isnan(phases.get(l, np.nan)) for l in legs):
-        return "irregular"
-    if touchdowns is not None and any(touchdowns.get(l, 0) > 1 for l in legs):
-        return "irregular"
+    if (screened := _screen(legs, phases, touchdowns)) is not None:
+        return screened
 
     def inph(*names: str) -> bool:
         return all(circ_dist(phases[a], phases[b]) < p.phase_tol for a in names for b in names)

@@ -44,18 +44,24 @@ def test_a_link_with_an_offset_is_the_same_foot_as_a_frame_there(tmp_path) -> No
         load_robot(urdf, feet=["FL_calf:0,0,x"])
 
 
+def _with_collisions(tmp_path, text: str, links: list[str], origin: str, geom: str):  # type: ignore[no-untyped-def]
+    """``text`` with one collision shape added to each of ``links``, written to a file."""
+    for link in links:
+        text = text.replace(
+            f'<link name="{link}">',
+            f'<link name="{link}"><collision><origin xyz="{origin}"/>'
+            f"<geometry>{geom}</geometry></collision>",
+        )
+    urdf = tmp_path / "robot.urdf"
+    urdf.write_text(text)
+    return urdf
+
+
 def test_feet_given_only_as_collision_spheres_touch_at_the_spheres_bottom(tmp_path) -> None:  # type: ignore[no-untyped-def]
     text = make_urdf(QUAD, abduction=True, foot_suffix="_end")  # no frame named like a foot
     r = 0.02
-    for c in CALVES:
-        text = text.replace(
-            f'<link name="{c}">',
-            f'<link name="{c}"><collision><origin xyz="0 0 -0.2"/>'
-            f'<geometry><sphere radius="{r}"/></geometry></collision>',
-        )
-    urdf = tmp_path / "spheres.urdf"
-    urdf.write_text(text)
-    robot = load_robot(urdf)
+    geom = f'<sphere radius="{r}"/>'
+    robot = load_robot(_with_collisions(tmp_path, text, CALVES, "0 0 -0.2", geom))
     assert [l.foot_frame for l in robot.legs] == [f"{c}_contact" for c in CALVES]
     # At the neutral posture the contact frame is the sphere's lowest point: r below its centre.
     d = robot.model.createData()
@@ -98,15 +104,8 @@ def test_a_foot_links_mesh_or_box_is_its_contact_sphere(tmp_path, kind: str) -> 
     _binary_stl(tmp_path / "foot.stl", (-0.025, -0.02, -0.03), (0.015, 0.02, 0.01))
     geom = '<mesh filename="foot.stl"/>' if kind == "mesh" else '<box size="0.04 0.04 0.04"/>'
     origin = "0 0 0" if kind == "mesh" else "-0.005 0 -0.01"  # the box: the mesh's bounds
-    for p, _, _ in QUAD:
-        text = text.replace(
-            f'<link name="{p}_foot">',
-            f'<link name="{p}_foot"><collision><origin xyz="{origin}"/>'
-            f"<geometry>{geom}</geometry></collision>",
-        )
-    urdf = tmp_path / "q.urdf"
-    urdf.write_text(text)
-    robot = load_robot(urdf)
+    feet = [f"{p}_foot" for p, _, _ in QUAD]
+    robot = load_robot(_with_collisions(tmp_path, text, feet, origin, geom))
     col = robot_collisions(robot)
     assert not [s for s in col.shapes if s.link.endswith("_foot")]
     d = robot.model.createData()
