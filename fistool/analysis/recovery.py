@@ -5,18 +5,17 @@ speed) beginning at ``t_d`` (fully acting by ``t_e``, the push's end or the belt
 recorded as ``effective_s``), over the window ``[t_d, t_d + window_s]``:
 
 - velocity error: horizontal base velocity over the world minus the commanded velocity (in
-  the world); its peak magnitude;
-- recovery time: from ``t_d`` to the start of the first ``hold_s`` during which the velocity
-  error stays inside the band and roll and pitch under ``band_rad`` (``None``: not recovered
-  within the window). The band is ``band_mps``, or 1.5 times the 95th percentile of the error
-  in the ``baseline_s`` before the disturbance if that is larger: a gait's own within-stride
-  velocity swing is not an unrecovered disturbance. Known limit: after a belt start the first
-  such hold can come before the belt's drag reaches the body (go1's split walkway: "0.00 s"
-  while the error peaks at 0.55 m/s a second later). Searching from the first out-of-band
-  moment after ``t_e`` fixes that case but fails anymal_c's trot on the started belt, whose
-  within-stride swing (up to 0.157 m/s, against a 0.15 m/s band measured while it stood)
-  never holds 0.5 s inside: the fix wants a band, or an error, that knows the gait after the
-  disturbance (a stride-averaged error), not only before it;
+  the world); its peak magnitude. Recovery is judged on the error averaged over a centred
+  window of ``stride_s`` (about a stride: a trot's period here is 0.55 s), so a gait's own
+  within-stride swing does not count as unrecovered;
+- recovery time: from ``t_d`` to the start of the first ``hold_s`` during which that averaged
+  error stays inside the band and roll and pitch under ``band_rad``, searched from ``t_e``, or
+  from the averaged error's peak in the window if that is later and outside the band (``None``:
+  not recovered within the window). After a belt start the robot is thus judged once the belt runs at speed and its drag
+  has done its worst: go1's split walkway reported "0.00 s" while the error peaked at 0.55 m/s
+  a second later, because a first quiet hold came before the drag reached the body. The band is
+  ``band_mps``, or 1.5 times the 95th percentile of the averaged error in the ``baseline_s``
+  before the disturbance if that is larger;
 - steps taken (touchdowns) until recovered (or over the window);
 - peak roll and pitch, rad;
 - capture-point excursion: the largest distance of the capture point ``p + v sqrt(z/g)`` from
@@ -42,6 +41,19 @@ class RecoveryParams:
     hold_s: float = 0.5
     window_s: float = 5.0
     baseline_s: float = 2.0
+    stride_s: float = 0.5
+
+
+def stride_averaged(err: np.ndarray, t: np.ndarray, window_s: float) -> np.ndarray:
+    """``(N,)`` magnitude of the ``(N, 2)`` error averaged over a centred window of
+    ``window_s`` (shrunk at the ends)."""
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
+    half = max(int(round(0.5 * window_s / dt)), 0)
+    c = np.vstack([np.zeros((1, 2)), np.cumsum(err, axis=0)])
+    i = np.arange(len(err))
+    lo, hi = np.maximum(i - half, 0), np.minimum(i + half + 1, len(err))
+    mean = (c[hi] - c[lo]) / (hi - lo)[:, None]
+    return np.linalg.norm(mean, axis=1)
 
 
 def velocity_error(state: pd.DataFrame) -> np.ndarray:
@@ -81,22 +93,26 @@ def recovery_metrics(
         )
         return out
     st = state[sel]
-    err = np.linalg.norm(velocity_error(st), axis=1)
+    e_vec = velocity_error(st)
+    err = np.linalg.norm(e_vec, axis=1)
+    avg = stride_averaged(e_vec, t, p.stride_s)
     pre = (t_all >= t0 - p.baseline_s) & (t_all < t0)
     band = p.band_mps
     if pre.sum() > 10:
-        band = max(
-            band, 1.5 * float(np.percentile(np.linalg.norm(velocity_error(state[pre]), axis=1), 95))
-        )
+        before = stride_averaged(velocity_error(state[pre]), t_all[pre], p.stride_s)
+        band = max(band, 1.5 * float(np.percentile(before, 95)))
     roll = st["base.rpy.roll"].to_numpy(dtype=float)
     pitch = st["base.rpy.pitch"].to_numpy(dtype=float)
-    ok = (err < band) & (np.abs(roll) < p.band_rad) & (np.abs(pitch) < p.band_rad)
+    ok = (avg < band) & (np.abs(roll) < p.band_rad) & (np.abs(pitch) < p.band_rad)
     dt = float(np.median(np.diff(t)))
     need = max(int(round(p.hold_s / dt)), 1)
+    t_from = float(disturbance.get("effective_s", t0))
+    if avg.max() >= band:  # judged past the worst of it (else from its full effect on)
+        t_from = max(t_from, float(t[int(np.argmax(avg))]))
     rec_time = None
     run = 0
     for i, good in enumerate(ok):
-        run = run + 1 if good else 0
+        run = run + 1 if good and t[i] >= t_from - 1e-9 else 0
         if run >= need:
             rec_time = float(t[i - need + 1] - t0)
             break

@@ -84,10 +84,33 @@ def test_recovery_time_of_an_exponential_decay():
         None,
         RecoveryParams(band_mps=band, hold_s=0.5),
     )
-    assert r["recovered"] and r["time_s"] == pytest.approx(tau * np.log(A / band), abs=0.003)
+    # Judged on the error averaged over a centred 0.5 s window: past td + 0.25 s that is the
+    # decay times sinh(x) / x, x = 0.25 / tau.
+    x = 0.25 / tau
+    assert r["recovered"]
+    assert r["time_s"] == pytest.approx(tau * np.log(A * np.sinh(x) / x / band), abs=0.003)
     assert r["peak_velocity_error_mps"] == pytest.approx(A, rel=1e-6)
     assert r["capture_point_excursion_m"] == pytest.approx(A * np.sqrt(z / 9.81), rel=1e-6)
     assert r["steps"] == 0 and not r["fell"]
+
+
+def test_a_belt_start_is_judged_once_its_drag_has_peaked():
+    # The body is still while the belt ramps (0.5-1.5 s), then dragged back and recovers: the
+    # recovery is timed from the start, past the peak, not at the first quiet moment (0.00 s).
+    t_d, t_e, tau = 0.5, 1.5, 0.3
+
+    def vx(t):
+        return np.where(t >= 2.0, -0.6 * np.exp(-(t - 2.0) / tau) * (t - 2.0) / tau * np.e, 0.0)
+
+    state = _standing_frame(vx, 0.3)
+    belt = {"kind": "belt start", "t_s": t_d, "effective_s": t_e, "description": ""}
+    r = recovery_metrics(state, contact_events(state), belt, None, RecoveryParams(hold_s=0.5))
+    assert r["recovered"] and 1.6 < r["time_s"] < 3.0
+    assert r["peak_velocity_error_mps"] == pytest.approx(0.6, rel=1e-3)
+    # A gait's within-stride swing (0.2 m/s at 2 Hz, over a 0.15 m/s band) is no disturbance.
+    swing = _standing_frame(lambda t: 0.2 * np.sin(2 * np.pi * 2.0 * t), 0.3)
+    r = recovery_metrics(swing, contact_events(swing), belt, None, RecoveryParams(hold_s=0.5))
+    assert r["recovered"] and r["time_s"] < 1.5
 
 
 def test_segments_and_disturbances_from_parameters():
