@@ -287,10 +287,10 @@ def analyze_log_cmd(
 @click.option("--out", type=PATH, default="reports/comparison", show_default=True)
 def analyze_logs_cmd(logs: tuple[str, ...], out: str) -> None:
     """Compare several LOGS side by side (utility vs baseline, thresholds, ...)."""
-    from fistool.analysis.compare import compare_logs
+    from fistool.analysis.compare import compare_logs, format_comparison
 
     df, files = compare_logs(list(logs), out)
-    click.echo(df.to_string(index=False))
+    click.echo(format_comparison(df))
     click.echo(f"report: {Path(out) / 'index.html'}")
 
 

@@ -40,6 +40,36 @@ def compare_rows(summaries: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return rows
 
 
+# Column titles with units, in the order of :func:`compare_rows`.
+TITLES = {
+    "walking_mps": "walk [m/s]",
+    "speed_mps": "speed [m/s]",
+    "cot_abs": "CoT",
+    "roll_p95_rad": "|roll| p95 [rad]",
+}
+DIGITS = {"walking_mps": 2, "speed_mps": 3, "cot_abs": 2, "roll_p95_rad": 3}
+
+
+def comparison_table(df: pd.DataFrame) -> list[list[str]]:
+    """Header and rows as text: titles with units, numbers rounded, missing values ``-``."""
+    cols = list(df.columns)
+    rows = [[TITLES.get(c, c) for c in cols]]
+    for r in df.itertuples(index=False):
+        cells = []
+        for c, v in zip(cols, r, strict=True):
+            missing = v is None or (isinstance(v, float) and v != v)
+            cells.append("-" if missing else _fmt(v, DIGITS.get(c, 2)))
+        rows.append(cells)
+    return rows
+
+
+def format_comparison(df: pd.DataFrame) -> str:
+    """The comparison as aligned text, as ``fistool analyze logs`` prints it."""
+    rows = comparison_table(df)
+    w = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    return "\n".join("  ".join(c.ljust(w[i]) for i, c in enumerate(r)).rstrip() for r in rows)
+
+
 def compare_logs(paths: list[str | Path], out_dir: str | Path) -> tuple[pd.DataFrame, list[Path]]:
     """Analyse each log and write a comparison (``comparison.csv``, ``report.md``, ``index.html``,
     ``cot.png``)."""
@@ -71,10 +101,7 @@ def compare_logs(paths: list[str | Path], out_dir: str | Path) -> tuple[pd.DataF
     ax.legend(fontsize=7)
     f.tight_layout()
     files += fig.save(f, out, "cot")
-    table = [list(df.columns)] + [
-        [_fmt(v, 2) if isinstance(v, float) else str(v) for v in r]
-        for r in df.itertuples(index=False)
-    ]
+    table = comparison_table(df)
     write_text(out / "report.md", "# Comparison\n\n" + _md_table(table) + "\n\n![cot](cot.png)\n")
     import base64
 

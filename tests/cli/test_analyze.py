@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -98,6 +99,12 @@ def test_analyze_logs_side_by_side(trot_log: Path, tmp_path: Path) -> None:
     )
     assert code == 0, err
     assert (tmp_path / "cmp" / "comparison.csv").exists() and "trot" in text
+    # A table a person reads: units in the titles, rounded numbers, "-" for what is undefined
+    # (a standing segment's CoT), never pandas' NaN or 17 digits.
+    header = text.splitlines()[0]
+    assert "speed [m/s]" in header and "|roll| p95 [rad]" in header
+    assert "NaN" not in text and "nan" not in text
+    assert not re.search(r"\d\.\d{4,}", text)
 
 
 def test_bad_logs_are_one_line_exit_2(tmp_path: Path) -> None:
