@@ -339,7 +339,7 @@ def text_summary(s: dict[str, Any]) -> str:
     for r in s["recoveries"]:
         lines.append(
             f"recovery   {r['kind']} at {r['t_s']:.2f} s: peak error {_fmt(r['peak_velocity_error_mps'], 2)} m/s, "
-            f"time {_fmt(r['time_s'], 2)} s, steps {r['steps']}, fell {r['fell']}"
+            f"time {_fmt(r['time_s'], 2)} s, steps {r['steps']}, fell {'yes' if r['fell'] else 'no'}"
         )
     lines += [f"note       {n}" for n in s.get("notes", [])]
     return "\n".join(lines)
@@ -394,8 +394,8 @@ def _recovery_table(s: dict[str, Any]) -> list[list[str]]:
             "peak error [m/s]",
             "recovery [s]",
             "steps",
-            "peak roll",
-            "peak pitch",
+            "peak roll [rad]",
+            "peak pitch [rad]",
             "CP excursion [m]",
             "fell",
         ]
@@ -411,7 +411,7 @@ def _recovery_table(s: dict[str, Any]) -> list[list[str]]:
                 _fmt(r["peak_roll_rad"], 3),
                 _fmt(r["peak_pitch_rad"], 3),
                 _fmt(r["capture_point_excursion_m"], 3),
-                str(r["fell"]),
+                "yes" if r["fell"] else "no",
             ]
         )
     return rows

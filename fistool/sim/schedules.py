@@ -87,7 +87,10 @@ def disturbances(sc: Scenario, until_s: float | None = None) -> list[Disturbance
                 kind = "belt start" if prev == 0 else ("belt stop" if v == 0 else "belt change")
                 out.append(
                     Disturbance(
-                        kind, pt.t_s, pt.t_s + b.ramp_s, f"belt {b.name}: {prev} -> {v} m/s"
+                        kind,
+                        pt.t_s,
+                        pt.t_s + b.ramp_s,
+                        f"{kind} ({b.name}): {prev:g} -> {v:g} m/s",
                     )
                 )
             prev = v

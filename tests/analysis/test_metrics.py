@@ -137,6 +137,8 @@ def test_segments_and_disturbances_from_parameters():
     assert kinds == ["push", "belt start", "belt stop"]
     # Each with the time it has fully acted by: the push's end, the belt ramp's end.
     assert [d.effective_s for d in disturbances(sc, 10.0)] == [3.1, 6.0, 9.0]
+    # Named for a reader: the belt called "belt" read "belt belt: 0.0 -> 0.4 m/s".
+    assert disturbances(sc, 10.0)[1].description == "belt start (belt): 0 -> 0.4 m/s"
 
 
 def test_attitude_excursions_of_a_sinusoidal_roll():
