@@ -129,14 +129,26 @@ def utility_traces(
             ax.plot(t, state[mu_col], lw=0.8, color="0.5", label="U*")
         for name, v in thresholds.items():
             ax.axhline(v, color="k", lw=0.6, ls=":")
-            ax.text(t[0], v, f" {name}", fontsize=7, va="bottom")
+            ax.annotate(
+                f"{name} {v:g}",
+                (1.005, v),
+                xycoords=("axes fraction", "data"),
+                fontsize=7,
+                va="center",
+                annotation_clip=False,
+            )
+        ub = f"ctrl.legs.{leg}.utility_threshold"
+        if ub in state.columns:  # U_bar as the attitude term set it for this leg
+            ax.plot(t, state[ub], lw=0.6, color="C1", alpha=0.8, label="U_bar (leg)")
         sw = state.get(f"ctrl.legs.{leg}.swing")
         if sw is not None:
             onsets = t[1:][(np.diff(sw.to_numpy()) > 0)]
             ax.vlines(onsets, 0, 1, color="k", lw=0.5, alpha=0.5)
         ax.set_ylabel(leg)
         ax.set_ylim(-0.05, 1.05)
-    np.atleast_1d(axes)[0].legend(fontsize=7, loc="upper right")
+    np.atleast_1d(axes)[0].legend(
+        fontsize=7, loc="lower right", bbox_to_anchor=(1.0, 1.0), ncol=3, frameon=False
+    )
     np.atleast_1d(axes)[-1].set_xlabel("time [s] (ticks: swing onsets)")
     fig.tight_layout()
     return fig

@@ -51,6 +51,7 @@ class Analysis:
     frames: LogFrames
     warnings: list[str] = field(default_factory=list)
     files: list[Path] = field(default_factory=list)
+    thresholds: dict[str, float] = field(default_factory=dict)  # the utility controller's
 
 
 def _clean(x: Any) -> Any:
@@ -167,7 +168,13 @@ def analyze(
     seg_df = (
         pd.json_normalize(summary["segments"], sep=".") if summary["segments"] else pd.DataFrame()
     )
-    return Analysis(summary, events, st, seg_df, frames, caught)
+    u = sc.controller.utility
+    thresholds = (
+        {"U_bar": u.utility_threshold, "U*_bar": u.marginal_utility_threshold}
+        if sc.controller.kind == "utility"
+        else {}
+    )
+    return Analysis(summary, events, st, seg_df, frames, caught, thresholds=thresholds)
 
 
 def foxglove_layout(legs: list[str]) -> dict[str, Any]:
@@ -275,7 +282,7 @@ def write_report(an: Analysis, out_dir: str | Path, figures: bool = True) -> lis
             "phase_portraits": fig.phase_portraits(state, segs, labels)
             if {"foot.LH.x_hip", "foot.RF.x_hip"} <= set(state.columns)
             else None,
-            "utility": fig.utility_traces(state, legs, segs, {}),
+            "utility": fig.utility_traces(state, legs, segs, an.thresholds),
             "cot": fig.cot_by_segment(s["segments"]),
             "recovery": fig.recovery_plot(state, s["recoveries"], RecoveryParams().band_mps),
         }
