@@ -16,7 +16,8 @@ from fistool.fis import (
     push_ratio,
     utility_profile,
 )
-from fistool.fis.summary import REFERENCE_SPEED_MPS
+from fistool.fis.summary import REFERENCE_SPEED_MPS, TOUCHDOWN_RATIO
+from fistool.fis.utility import touchdown_position
 
 
 def _poly(ax, V, **kw):  # type: ignore[no-untyped-def]
@@ -24,10 +25,61 @@ def _poly(ax, V, **kw):  # type: ignore[no-untyped-def]
         ax.fill(V[:, 0], V[:, 1], **kw)
 
 
+def _ffs_fis_figure(plt, tables: FISTables, leg: str, out: Path) -> list[Path]:  # type: ignore[no-untyped-def]
+    """FFS at three nodes and the forward FIS, for one leg."""
+    l = tables.leg_index(leg)
+    x = tables.x[l]
+    dt = float(tables.spacing_m[l]) / REFERENCE_SPEED_MPS
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
+    ax = axes[0]
+    picks = [0, tables.n_nodes // 2, tables.n_nodes - 1]
+    for i, c in zip(picks, ["tab:blue", "tab:green", "tab:red"], strict=True):
+        _poly(ax, tables.ffs(leg, i), alpha=0.35, color=c, label=f"x = {x[i]:+.3f} m")
+    ax.set(title=f"{tables.robot} {leg}: feasible force sets", xlabel="Fx [N]", ylabel="Fz [N]")
+    ax.axvline(0, color="k", lw=0.5)
+    ax.legend(fontsize=8)
+    ax = axes[1]
+    pf = tables.pfis(leg, FORWARD)
+    td = touchdown_position(tables, leg, TOUCHDOWN_RATIO, FORWARD)
+    i_td = int(np.argmin(np.abs(x - td)))
+    for i, ls, what in (
+        (tables.n_nodes - 1, "-", f"full sweep from x = {x[-1]:+.3f} m"),
+        (
+            i_td,
+            "--",
+            f"touchdown at ratio {TOUCHDOWN_RATIO}: x = {td:+.3f} m (node {x[i_td]:+.3f})",
+        ),
+    ):
+        V = pf[i] * dt
+        _poly(ax, positive_part(V), alpha=0.3, color="tab:orange")
+        _poly(ax, negative_part(V), alpha=0.3, color="tab:blue")
+        ax.plot(*np.vstack([V, V[:1]]).T, ls, color="k", lw=1, label=what)
+    ax.set(
+        title=f"forward FIS at {REFERENCE_SPEED_MPS} m/s (⊕ orange, ⊖ blue)",
+        xlabel="impulse x [N s]",
+        ylabel="impulse z [N s]",
+    )
+    ax.axvline(0, color="k", lw=0.5)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    written = []
+    for ext in ("png", "svg"):
+        p = out / f"ffs_fis_{leg}.{ext}"
+        with atomic_path(p) as tmp:
+            fig.savefig(tmp, dpi=120)
+        written.append(p)
+    plt.close(fig)
+    return written
+
+
 def plot_tables(tables: FISTables, out_dir: str | Path, leg: str | None = None) -> list[Path]:
-    """Write ``ffs_fis_<leg>`` and ``utility_ratios`` figures (PNG and SVG) to ``out_dir``.
+    """Write ``ffs_fis_<leg>`` for every leg (or ``leg``) and ``utility_ratios`` (PNG and SVG)
+    to ``out_dir``.
 
     Only 2D tables have polygons to draw; for 3D tables only the utility/ratio figure is drawn.
+    The FIS panel shows the full forward sweep and the sweep from the touchdown that
+    ``fistool precompute`` prints (brake/propel ratio :data:`TOUCHDOWN_RATIO`), at the table node
+    nearest it.
     """
     import matplotlib
 
@@ -36,45 +88,13 @@ def plot_tables(tables: FISTables, out_dir: str | Path, leg: str | None = None) 
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    written = []
+    if tables.dims == 2:
+        for name in [leg] if leg else list(tables.legs):
+            written += _ffs_fis_figure(plt, tables, name, out)
     leg = leg or tables.legs[0]
     l = tables.leg_index(leg)
-    written = []
     x = tables.x[l]
-    dt = float(tables.spacing_m[l]) / REFERENCE_SPEED_MPS
-    if tables.dims == 2:
-        fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
-        ax = axes[0]
-        picks = [0, tables.n_nodes // 2, tables.n_nodes - 1]
-        for i, c in zip(picks, ["tab:blue", "tab:green", "tab:red"], strict=True):
-            V = tables.ffs(leg, i)
-            _poly(ax, V, alpha=0.35, color=c, label=f"x = {x[i]:+.3f} m")
-        ax.set(title=f"{tables.robot} {leg}: feasible force sets", xlabel="Fx [N]", ylabel="Fz [N]")
-        ax.axvline(0, color="k", lw=0.5)
-        ax.legend(fontsize=8)
-        ax = axes[1]
-        pf = tables.pfis(leg, FORWARD)
-        for i, ls in ((tables.n_nodes - 1, "-"), (int(0.75 * (tables.n_nodes - 1)), "--")):
-            V = pf[i] * dt
-            _poly(ax, positive_part(V), alpha=0.3, color="tab:orange")
-            _poly(ax, negative_part(V), alpha=0.3, color="tab:blue")
-            ax.plot(
-                *np.vstack([V, V[:1]]).T, ls, color="k", lw=1, label=f"touchdown x = {x[i]:+.3f} m"
-            )
-        ax.set(
-            title=f"forward FIS at {REFERENCE_SPEED_MPS} m/s (⊕ orange, ⊖ blue)",
-            xlabel="impulse x [N s]",
-            ylabel="impulse z [N s]",
-        )
-        ax.axvline(0, color="k", lw=0.5)
-        ax.legend(fontsize=8)
-        fig.tight_layout()
-        for ext in ("png", "svg"):
-            p = out / f"ffs_fis_{leg}.{ext}"
-            with atomic_path(p) as tmp:
-                fig.savefig(tmp, dpi=120)
-            written.append(p)
-        plt.close(fig)
-
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     for k, name in enumerate(tables.legs):
         axes[0].plot(tables.x[k], utility_profile(tables, name, FORWARD), label=name)
@@ -98,7 +118,7 @@ def plot_tables(tables: FISTables, out_dir: str | Path, leg: str | None = None) 
         color="tab:orange",
         label="fwd / bwd push (F#⊖ / Fb⊕)",
     )
-    axes[1].axhline(0.9, color="k", ls=":", lw=0.8)
+    axes[1].axhline(TOUCHDOWN_RATIO, color="k", ls=":", lw=0.8, label=f"ratio {TOUCHDOWN_RATIO}")
     axes[1].set(
         title=f"{leg}: touchdown trade-off ratios",
         xlabel="touchdown foot x [m]",

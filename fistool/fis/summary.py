@@ -9,6 +9,7 @@ from fistool.fis.tables import FISTables
 from fistool.fis.utility import touchdown_position
 
 REFERENCE_SPEED_MPS = 0.5  # speed at which FIS areas are reported (dt = delta / v)
+TOUCHDOWN_RATIO = 0.9  # brake/propel ratio of the touchdown x reported (the paper's)
 
 
 def summary_rows(
@@ -32,7 +33,7 @@ def summary_rows(
                 "fz_capped_nodes": int(tables.cap_active[l].sum()),
                 "fis_forward": float(tables.volume[FORWARD, l, -1] * scale),
                 "fis_backward": float(tables.volume[BACKWARD, l, 0] * scale),
-                "touchdown_x_m": touchdown_position(tables, leg, 0.9, "forward"),
+                "touchdown_x_m": touchdown_position(tables, leg, TOUCHDOWN_RATIO, "forward"),
             }
         )
     return rows
@@ -46,7 +47,7 @@ def format_summary(tables: FISTables, speed_mps: float = REFERENCE_SPEED_MPS) ->
         f"{tables.robot}: {len(tables.legs)} legs, {p.dims}D, {p.n_nodes} nodes, hip height "
         f"{p.hip_height_m:.3f} m, mu {p.mu if p.friction else 'off'}, Fz cap {p.fz_max_N:.0f} N\n"
         f"FIS sizes for the full sweep at {speed_mps} m/s in {unit}; touchdown x for a "
-        "brake/propel ratio of 0.9\n"
+        f"brake/propel ratio of {TOUCHDOWN_RATIO}\n"
     )
     cols = f"{'leg':<4} {'x range [m]':>17} {'nodes':>5} {'singular':>9} {'Fz-capped':>9} "
     cols += f"{'FIS fwd':>10} {'FIS bwd':>10} {'touchdown x':>11}"

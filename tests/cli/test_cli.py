@@ -29,8 +29,10 @@ def test_precompute_writes_tables_summary_and_plots(tmp_path: Path) -> None:
     assert out.exists()
     assert "touchdown x" in text and text.count("\nLF ") == 2  # the summary and the U* band
     assert "3 legs, spent" in text and "0.56" in text  # go1's identical legs: 1 - (2/3)^2
-    for f in ("ffs_fis_LF.png", "ffs_fis_LF.svg", "utility_ratios.png"):
+    # A figure per leg (there was one for LF only), and the ratios figure.
+    for f in [f"ffs_fis_{leg}.{e}" for leg in ("LF", "RF", "LH", "RH") for e in ("png", "svg")]:
         assert (out.parent / f).stat().st_size > 1000
+    assert (out.parent / "utility_ratios.png").stat().st_size > 1000
 
 
 def test_precompute_custom_urdf_3d(tmp_path: Path) -> None:
