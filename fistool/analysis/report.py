@@ -447,7 +447,8 @@ def markdown(s: dict[str, Any], figs: dict[str, list[Path]]) -> str:
         parts += ["## Recoveries", "", _md_table(_recovery_table(s)), ""]
     parts += ["## Figures", ""]
     for name, paths in figs.items():
-        parts.append(f"![{name}]({paths[0].name})")
+        title, caption = _figure_text(name)
+        parts += [f"### {title}", "", f"![{title}]({paths[0].name})", "", caption, ""]
     parts += [
         "",
         "Definitions: `fistool/analysis/gait.py` (gaits), `cot.py`, `recovery.py`; schema of `summary.json`: `docs/summary-schema.md`.",
@@ -468,11 +469,49 @@ def _html_table(rows: list[list[str]], classes: dict[int, str] | None = None) ->
 CSS = "body{font-family:sans-serif;max-width:1200px;margin:2em auto;color:#222}table{border-collapse:collapse;font-size:13px;margin:1em 0}td,th{border:1px solid #ccc;padding:3px 6px}th{background:#f4f4f4}pre{background:#f8f8f8;padding:1em}.pass{background:#e6f4e6}.fail{background:#fbe3e3}img{max-width:100%}"
 
 
+# Each report figure's title and caption, by file stem.
+FIGURES = {
+    "gait_diagram": (
+        "Gait diagram",
+        "Stance (bars) of each leg over time, with the command segments and the gait each is "
+        "classed as (as the paper's Fig. 4).",
+    ),
+    "phase_portraits": (
+        "Phase portraits",
+        "Each fore foot's x against its diagonal hind foot's, relative to their hips, per "
+        "segment (as Fig. 5): a diagonal pair in phase traces a line, out of phase a loop.",
+    ),
+    "utility": (
+        "Leg utility",
+        "U (eq. 7) and U* (eq. 6) of every leg, the thresholds U_bar and U*_bar (dotted) and "
+        "each leg's U_bar as the attitude term set it; ticks mark swing onsets.",
+    ),
+    "cot": (
+        "Cost of transport",
+        "Cost of transport per command segment against its measured speed, labelled with the "
+        "segment's gait (as Fig. 7): |work| and positive work over m g distance.",
+    ),
+    "recovery": (
+        "Recovery",
+        "|Horizontal velocity error| after each disturbance, m/s, with the recovery band.",
+    ),
+}
+
+
+def _figure_text(name: str) -> tuple[str, str]:
+    return FIGURES.get(name, (name.replace("_", " ").capitalize(), ""))
+
+
 def html_page(s: dict[str, Any], figs: dict[str, list[Path]]) -> str:
     imgs = ""
     for name, paths in figs.items():
         data = base64.b64encode(paths[0].read_bytes()).decode()
-        imgs += f'<h3>{html.escape(name)}</h3><img alt="{html.escape(name)}" src="data:image/png;base64,{data}"/>'
+        title, caption = _figure_text(name)
+        imgs += (
+            f"<figure><h3>{html.escape(title)}</h3><img alt='{html.escape(title)}' "
+            f"src='data:image/png;base64,{data}'/><figcaption>{html.escape(caption)}"
+            "</figcaption></figure>"
+        )
     rec = f"<h2>Recoveries</h2>{_html_table(_recovery_table(s))}" if s["recoveries"] else ""
     return (
         f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(str(s['scenario']))}</title><style>{CSS}</style></head><body>"

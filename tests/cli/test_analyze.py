@@ -59,6 +59,14 @@ def test_analyze_log_writes_the_report_folder(trot_log: Path, tmp_path: Path) ->
     assert s["recoveries"][0]["kind"] == "push" and s["recoveries"][0]["recovered"]
     html = (out / "index.html").read_text()
     assert "data:image/png;base64," in html  # self-contained
+    # Figures under human titles with captions, not file stems.
+    md = (out / "report.md").read_text()
+    assert (
+        "### Gait diagram" in md
+        and "### gait_diagram" not in md
+        and "(as the paper's Fig. 4)" in md
+    )
+    assert "<figcaption>" in html and "<h3>gait_diagram</h3>" not in html
     layout = json.loads((out / "foxglove_layout.json").read_text())
     assert "3D!base" in layout["configById"]
 
