@@ -6,7 +6,6 @@ from pathlib import Path
 
 import numpy as np
 
-from fistool.files import atomic_path
 from fistool.fis import (
     FORWARD,
     FISTables,
@@ -62,14 +61,9 @@ def _ffs_fis_figure(plt, tables: FISTables, leg: str, out: Path) -> list[Path]: 
     ax.axvline(0, color="k", lw=0.5)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    written = []
-    for ext in ("png", "svg"):
-        p = out / f"ffs_fis_{leg}.{ext}"
-        with atomic_path(p) as tmp:
-            fig.savefig(tmp, dpi=120)
-        written.append(p)
-    plt.close(fig)
-    return written
+    from fistool.analysis.figures import save
+
+    return save(fig, out, f"ffs_fis_{leg}")
 
 
 def plot_tables(tables: FISTables, out_dir: str | Path, leg: str | None = None) -> list[Path]:
@@ -127,10 +121,6 @@ def plot_tables(tables: FISTables, out_dir: str | Path, leg: str | None = None) 
     )
     axes[1].legend(fontsize=8)
     fig.tight_layout()
-    for ext in ("png", "svg"):
-        p = out / f"utility_ratios.{ext}"
-        with atomic_path(p) as tmp:
-            fig.savefig(tmp, dpi=120)
-        written.append(p)
-    plt.close(fig)
-    return written
+    from fistool.analysis.figures import save
+
+    return written + save(fig, out, "utility_ratios")
