@@ -232,9 +232,15 @@ def robot_collisions(robot: RobotModel) -> RobotCollisions:
     return RobotCollisions(tuple(shapes), radius, center, tuple(dropped))
 
 
+def binary_stl(raw: bytes) -> bool:
+    """Whether STL bytes are binary (whose 80-byte header may well begin with "solid")."""
+    n = int.from_bytes(raw[80:84], "little") if len(raw) >= 84 else -1
+    return not raw.lstrip().startswith(b"solid") or len(raw) == 84 + 50 * n
+
+
 def mesh_vertices(path: str) -> FloatArray | None:
-    """``(n, 3)`` vertices of an STL (binary or ASCII) or OBJ file in its own units, or None
-    when the file cannot be read as one."""
+    """``(n, 3)`` vertices of an STL (binary or ASCII; an ASCII one's in triangle order) or
+    OBJ file in its own units, or None when the file cannot be read as one."""
     try:
         raw = Path(path).read_bytes()
     except OSError:
@@ -243,7 +249,7 @@ def mesh_vertices(path: str) -> FloatArray | None:
     try:
         if suffix == ".stl":
             n = int.from_bytes(raw[80:84], "little") if len(raw) >= 84 else -1
-            if n > 0 and len(raw) >= 84 + 50 * n:
+            if binary_stl(raw) and n > 0 and len(raw) >= 84 + 50 * n:
                 rec = np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")])
                 v = np.frombuffer(raw[84 : 84 + 50 * n], dtype=rec)["v"].reshape(-1, 3)
             else:

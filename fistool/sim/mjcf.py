@@ -19,7 +19,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from fistool.errors import SimulationError
-from fistool.robot.collision import RobotCollisions, robot_collisions
+from fistool.robot.collision import RobotCollisions, binary_stl, mesh_vertices, robot_collisions
 from fistool.robot.model import RobotModel
 from fistool.sim.params import SimParams, joint_armature, joint_damping
 
@@ -71,18 +71,10 @@ def ascii_stl_vertices(path: str | None) -> FloatArray | None:
     if path is None or not path.lower().endswith(".stl"):
         return None
     with open(path, "rb") as f:
-        head = f.read(84)
-        size = f.seek(0, 2)
-    n = int.from_bytes(head[80:84], "little") if len(head) == 84 else -1
-    if not head.lstrip().startswith(b"solid") or size == 84 + 50 * n:
-        return None  # binary (whose 80-byte header may well begin with "solid")
-    with open(path, encoding="ascii", errors="replace") as f:
-        verts = [ln.split()[1:4] for ln in f if ln.lstrip().startswith("vertex")]
-    try:
-        v = np.array(verts, dtype=float)
-    except ValueError as err:
-        raise SimulationError(f"{path}: an ASCII STL whose vertices are not numbers") from err
-    if v.ndim != 2 or len(v) < 3 or len(v) % 3 or not np.isfinite(v).all():
+        if binary_stl(f.read()):
+            return None
+    v = mesh_vertices(path)
+    if v is None or len(v) < 3 or len(v) % 3:
         raise SimulationError(f"{path}: an ASCII STL without whole, finite triangles")
     return v
 
