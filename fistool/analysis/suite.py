@@ -132,7 +132,8 @@ class Expectation:
             ok = bool(_OPS[self.op](cur, self.value))
         except TypeError:
             return False, f"{cur!r} cannot be compared with {self.value!r}"
-        return ok, repr(cur)
+        # Four significant digits: a person reads 0.3834, not 0.3833617021276593.
+        return ok, f"{cur:.4g}" if isinstance(cur, float) else repr(cur)
 
 
 def parse_expectation(text: str, file: str, key: str) -> Expectation:

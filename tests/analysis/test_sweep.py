@@ -147,3 +147,13 @@ def test_controllers_side_by_side_on_the_same_runs() -> None:
     assert "| go1 | leash | 0/2 | 0.055 | 0.020 | 1/2 | 0.305 | 0.020 | 5.55x, 1.00x |" in md
     # One controller only: nothing to set side by side.
     assert controller_table(df[df["controller"] == "utility"]).empty
+
+
+def test_an_expectation_shows_what_it_found_as_a_person_reads_it() -> None:
+    from fistool.analysis.suite import parse_expectation
+
+    summary = {"stance_s": {"RH": {"mean": 0.3833617021276593}}, "fell": False, "gait": "trot"}
+    e = parse_expectation("stance_s.RH.mean <= 0.35", "suite.toml", "expect")
+    assert e.check(summary) == (False, "0.3834")
+    assert parse_expectation("fell = false", "s", "e").check(summary) == (True, "False")
+    assert parse_expectation("gait = 'trot'", "s", "e").check(summary) == (True, "'trot'")
