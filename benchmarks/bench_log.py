@@ -1,128 +1,94 @@
-"""Log encodings: protobuf (foxglove-schemas-protobuf + mcap-protobuf-support) against JSON
-(orjson + JSON schemas), writing the same messages to MCAP in one process.
+"""Log encodings of the per-tick record: size per simulated minute and cost per tick.
 
-Two message kinds: the base pose as ``foxglove.FrameTransform`` (a schema both encodings
-have), and one real per-tick state record of a go1 trot (~170 numbers; protobuf carries it as
-``google.protobuf.Struct``, since a fixed .proto would need generated code per robot and
-controller). Reports messages per second and the equivalent real-time factor at 500 Hz.
-Needs ``pip install foxglove-schemas-protobuf mcap-protobuf-support`` for the protobuf side.
-Run: ``python benchmarks/bench_log.py``.
+The records of a real 20 s go1 run (utility controller: the largest record) are collected once,
+then written to MCAP (zstd chunks, flushed every simulated second as the runner does) in each
+encoding, in this process:
+
+- ``json``: the record as nested dicts, orjson (the encoding fistool used before the typed
+  record; the dicts are built before the clock starts);
+- ``protobuf``: the fixed-layout protobuf of :mod:`fistool.log.encoding` (what fistool writes).
+
+Prints MB per simulated minute, microseconds per tick (encode + write + flush), and the decode
+time of the whole log back to a ``(ticks, columns)`` array.
+Run: ``python benchmarks/bench_log.py [SECONDS]`` (default 20).
 """
 
 from __future__ import annotations
 
 import io
 import json
+import sys
 import time
+from typing import Any
 
+import numpy as np
 import orjson
-from mcap.writer import Writer
-
-N = 20_000
-RATE_HZ = 500
+from mcap.writer import CompressionType, Writer
 
 
-def sample_record() -> dict:
+def collect(seconds: float) -> tuple[Any, list[tuple[float, np.ndarray]]]:
     from fistool.sim.runner import ScenarioRun
     from fistool.sim.scenario import load_scenario
 
-    sc, _, _ = load_scenario("trot", ["duration_s=0.5"])
+    sc, _, _ = load_scenario("speed-ramp-mu60", [f"duration_s={seconds}"], robot="go1")
 
     class Keep:
-        rec: dict = {}
+        def start(self, meta: dict, mjcf: str, layout: Any) -> None:
+            self.layout, self.ticks = layout, []
 
-        def start(self, meta, mjcf):  # noqa: ANN001
-            pass
+        def tick(self, t: float, r: np.ndarray) -> None:
+            self.ticks.append((t, r.copy()))
 
-        def tick(self, t, r):  # noqa: ANN001
-            self.rec = r
+        def flush(self) -> None: ...
 
-        def flush(self):
-            pass
-
-        def finish(self, s):  # noqa: ANN001
-            pass
+        def finish(self, s: dict) -> None: ...
 
     k = Keep()
     ScenarioRun(sc).run(k)
-    return k.rec
+    return k.layout, k.ticks
 
 
-def bench_json(rec: dict) -> tuple[float, float]:
-    out = []
-    for kind in ("tf", "state"):
-        buf = io.BytesIO()
-        w = Writer(buf)
-        w.start(profile="fistool", library="bench")
-        sid = w.register_schema("s", "jsonschema", json.dumps({"type": "object"}).encode())
-        ch = w.register_channel("/x", "json", sid)
-        t0 = time.perf_counter()
-        for i in range(N):
-            ns = i * 2_000_000
-            if kind == "tf":
-                b = rec["base"]
-                msg = {
-                    "timestamp": {"sec": ns // 10**9, "nsec": ns % 10**9},
-                    "parent_frame_id": "world",
-                    "child_frame_id": "base",
-                    "translation": b["pos"],
-                    "rotation": b["quat"],
-                }
-            else:
-                msg = rec
-            w.add_message(ch, ns, orjson.dumps(msg), ns)
-        w.finish()
-        out.append(N / (time.perf_counter() - t0))
-    return out[0], out[1]
-
-
-def bench_protobuf(rec: dict) -> tuple[float, float]:
-    from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
-    from google.protobuf.struct_pb2 import Struct
-    from mcap_protobuf.writer import Writer as PbWriter
-
-    out = []
-    for kind in ("tf", "state"):
-        buf = io.BytesIO()
-        w = PbWriter(buf)
-        t0 = time.perf_counter()
-        for i in range(N):
-            ns = i * 2_000_000
-            if kind == "tf":
-                b = rec["base"]
-                m = FrameTransform(parent_frame_id="world", child_frame_id="base")
-                m.timestamp.FromNanoseconds(ns)
-                p, q = b["pos"], b["quat"]
-                m.translation.x, m.translation.y, m.translation.z = p["x"], p["y"], p["z"]
-                m.rotation.x, m.rotation.y, m.rotation.z, m.rotation.w = (
-                    q["x"],
-                    q["y"],
-                    q["z"],
-                    q["w"],
-                )
-            else:
-                m = Struct()
-                m.update(rec)
-            w.write_message("/x", m, log_time=ns, publish_time=ns)
-        w.finish()
-        out.append(N / (time.perf_counter() - t0))
-    return out[0], out[1]
+def write(ticks: list[tuple[float, np.ndarray]], encode: Any, encoding: str) -> tuple[int, float]:
+    buf = io.BytesIO()
+    w = Writer(buf, compression=CompressionType.ZSTD, chunk_size=4 * 1024 * 1024)
+    w.start(profile="fistool", library="bench")
+    sid = w.register_schema("s", "jsonschema", json.dumps({"type": "object"}).encode())
+    ch = w.register_channel("/state", encoding, sid)
+    next_flush = 1.0
+    t0 = time.perf_counter()
+    for t, v in ticks:
+        ns = int(round(t * 1e9))
+        w.add_message(ch, ns, encode(v), ns)
+        if t >= next_flush:
+            w.flush()
+            next_flush += 1.0
+    w.finish()
+    return len(buf.getvalue()), time.perf_counter() - t0
 
 
 def main() -> None:
-    rec = sample_record()
-    print(f"{N} messages each; state record: {len(orjson.dumps(rec))} bytes as JSON")
-    jt, js = bench_json(rec)
+    from fistool.log.encoding import TickEncoder, decode_payloads
+
+    seconds = float(sys.argv[1]) if len(sys.argv) > 1 else 20.0
+    layout, ticks = collect(seconds)
+    n = len(ticks)
+    enc = TickEncoder(layout)
+    print(f"{n} ticks of a go1 utility run, {layout.size} values per record")
+    rows = {}
+    dicts = {id(v): layout.unflatten(v) for _, v in ticks}  # built beforehand: not timed
+    rows["json"] = write(ticks, lambda v: orjson.dumps(dicts[id(v)]), "json")
+    rows["protobuf"] = write(ticks, enc.encode, "protobuf")
+    for name, (size, wall) in rows.items():
+        mb_min = size / 1e6 * 60 / seconds
+        print(
+            f"{name:9s} {mb_min:6.1f} MB per simulated minute   {wall / n * 1e6:6.1f} us per tick"
+        )
+    payloads = [enc.encode(v) for _, v in ticks]
+    t0 = time.perf_counter()
+    decode_payloads(layout, payloads)
+    print(f"decode {n} protobuf records to an array: {(time.perf_counter() - t0) * 1e3:.1f} ms")
     print(
-        f"JSON      FrameTransform {jt:9.0f} msg/s ({jt / RATE_HZ:5.0f}x real time)   state {js:8.0f} msg/s ({js / RATE_HZ:4.0f}x)"
-    )
-    try:
-        pt, ps = bench_protobuf(rec)
-    except ImportError as err:
-        print(f"protobuf  not installed ({err})")
-        return
-    print(
-        f"protobuf  FrameTransform {pt:9.0f} msg/s ({pt / RATE_HZ:5.0f}x real time)   state {ps:8.0f} msg/s ({ps / RATE_HZ:4.0f}x)"
+        "(json's time excludes building its nested dict; the runner's record build is in bench_sim)"
     )
 
 

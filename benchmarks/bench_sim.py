@@ -4,7 +4,9 @@ Both in one process: first raw ``mj_step`` of the very model the scenario compil
 substeps, zero torques: the robot slumps, contacts and all), then the full loop (contacts,
 state, controller, disturbances, log record, MCAP writer). Prints simulated seconds per wall
 second of each, their ratio, and where the loop's time goes.
-Run: ``python benchmarks/bench_sim.py [SECONDS]`` (default 60).
+Both controllers: the clocked baseline trot, then the utility controller (areas and volumes),
+each against the same raw ``mj_step``. Start-up (model, tables, kernels) is not in the loop's
+time. Run: ``python benchmarks/bench_sim.py [SECONDS] [baseline|utility]`` (default 60, both).
 """
 
 from __future__ import annotations
@@ -32,13 +34,14 @@ def raw_throughput(seconds: float) -> float:
     return seconds / (time.perf_counter() - t0)
 
 
-def closed_loop(seconds: float) -> tuple[float, dict[str, float], float]:
+def closed_loop(seconds: float, controller: str) -> tuple[float, dict[str, float], float]:
     import fistool.sim.runner as runner
     from fistool.control.balance import ForceQP
     from fistool.control.controller import Controller
     from fistool.control.kinematics import Kinematics
     from fistool.log.record import run_and_log
     from fistool.log.writer import McapSink
+    from fistool.sim.record import TickRecorder
 
     acc: collections.Counter[str] = collections.Counter()
 
@@ -58,7 +61,7 @@ def closed_loop(seconds: float) -> tuple[float, dict[str, float], float]:
     timed(ForceQP, "solve", "  balance QP (DAQP + setup)")
     timed(runner.ScenarioRun, "contacts", "contacts and forces")
     timed(runner.ScenarioRun, "state", "state for the controller")
-    timed(runner.ScenarioRun, "_record", "log record")
+    timed(TickRecorder, "record", "log record")
     timed(McapSink, "tick", "MCAP write")
     timed(McapSink, "flush", "MCAP flush (compression)")
     step = mujoco.mj_step
@@ -70,7 +73,10 @@ def closed_loop(seconds: float) -> tuple[float, dict[str, float], float]:
 
     runner.mujoco.mj_step = mj_step  # type: ignore[attr-defined]
     with tempfile.TemporaryDirectory() as tmp:
-        r = run_and_log("trot", [f"duration_s={seconds}"], out=Path(tmp) / "b.mcap")
+        kind = "baseline-trot" if controller == "baseline" else "utility"
+        r = run_and_log(
+            "trot", [f"duration_s={seconds}"], controller=kind, out=Path(tmp) / "b.mcap"
+        )
         size = (Path(tmp) / "b.mcap").stat().st_size
     runner.mujoco.mj_step = step  # type: ignore[attr-defined]
     wall = r.summary.wall_s
@@ -82,16 +88,20 @@ def closed_loop(seconds: float) -> tuple[float, dict[str, float], float]:
 
 def main() -> None:
     seconds = float(sys.argv[1]) if len(sys.argv) > 1 else 60.0
+    which = sys.argv[2:] or ["baseline", "utility"]
     raw = raw_throughput(seconds)
-    loop, shares, mb = closed_loop(seconds)
     print(f"raw mj_step:  {raw:6.1f} simulated s per wall s (1 kHz physics)")
-    print(
-        f"closed loop:  {loop:6.1f} simulated s per wall s ({seconds:.0f} s go1 trot, 500 Hz control, MCAP log {mb:.0f} MB)"
-    )
-    print(f"ratio:        {loop / raw * 100:6.1f} % of raw mj_step throughput")
-    print("where the loop's time goes:")
-    for k, v in sorted(shares.items(), key=lambda kv: -kv[1] if not kv[0].startswith(" ") else 0):
-        print(f"  {k:32s} {v * 100:5.1f} %")
+    for controller in which:
+        loop, shares, mb = closed_loop(seconds, controller)
+        print(
+            f"{controller + ':':13s} {loop:6.1f} simulated s per wall s ({seconds:.0f} s go1 trot, "
+            f"500 Hz control, MCAP log {mb:.1f} MB = {mb * 60 / seconds:.1f} MB/min)"
+        )
+        print(f"ratio:        {loop / raw * 100:6.1f} % of raw mj_step throughput")
+        print("where the loop's time goes:")
+        top = sorted(shares.items(), key=lambda kv: -kv[1] if not kv[0].startswith(" ") else 0)
+        for k, v in top:
+            print(f"  {k:32s} {v * 100:5.1f} %")
 
 
 if __name__ == "__main__":

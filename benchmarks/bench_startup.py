@@ -15,7 +15,7 @@ import sys
 import tempfile
 import time
 
-import orjson
+import numpy as np
 
 os.environ["FISTOOL_CACHE_DIR"] = tempfile.mkdtemp(prefix="fistool-cache-")
 
@@ -27,11 +27,11 @@ class Collect:
     def __init__(self) -> None:
         self.ticks: list[tuple[float, bytes]] = []
 
-    def start(self, meta: dict, mjcf: str) -> None: ...
+    def start(self, meta: dict, mjcf: str, layout: object) -> None: ...
 
-    def tick(self, t: float, record: dict) -> None:
-        # Serialised now, as the MCAP sink does: the record holds arrays the controller reuses.
-        self.ticks.append((t, orjson.dumps(record, option=orjson.OPT_SERIALIZE_NUMPY)))
+    def tick(self, t: float, record: np.ndarray) -> None:
+        # Copied now, as the MCAP sink encodes it: the runner reuses the record's array.
+        self.ticks.append((t, record.tobytes()))
 
     def flush(self) -> None: ...
 

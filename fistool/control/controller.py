@@ -12,7 +12,6 @@ It never touches the simulator: it could run on hardware with a state estimator 
 from __future__ import annotations
 
 import math
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -32,6 +31,7 @@ from fistool.control.params import ControllerParams
 from fistool.control.state import STANCE, SWING, Command, RobotState, yaw_of
 from fistool.control.swing import swing_reference
 from fistool.control.utility import UtilityScheduler
+from fistool.records import Field, RecordLayout, per_leg, prefixed
 from fistool.robot.model import RobotModel
 
 FloatArray = NDArray[np.float64]
@@ -79,12 +79,43 @@ def make_scheduler(robot: RobotModel, p: ControllerParams) -> tuple[GaitSchedule
     return sched, st
 
 
+def term_fields(
+    legs: tuple[str, ...], sched_leg: list[Field], sched_gait: list[Field]
+) -> list[Field]:
+    """The controller's logged internals for legs ``legs``, with its scheduler's per-leg and
+    gait-wide fields (see :meth:`GaitScheduler.term_fields`)."""
+    leg = [
+        Field("swing", "", "1 while the leg swings", "int"),
+        Field("mode_time_s", "s", "time since the leg's last lift-off or touchdown"),
+        Field("steps", "", "touchdowns so far", "int"),
+        Field("target", "m", "touchdown target of the swing, world", count=3),
+        Field("force_cmd", "N", "ground force the balance QP asks of the foot, world", count=3),
+    ]
+    return [
+        *per_leg("legs", legs, [*leg, *sched_leg]),
+        Field(
+            "wrench_cmd",
+            "N, N m",
+            "body wrench asked of the stance feet: force, then torque about the CoM, world",
+            count=6,
+        ),
+        Field(
+            "surface_vel", "m/s", "low-passed velocity of the ground under the stance feet", count=3
+        ),
+        Field("qp_iterations", "", "balance QP iterations this tick", "int"),
+        Field("qp_solved", "", "1 if the balance QP solved this tick", "int"),
+        Field("qp_failures", "", "balance QP failures so far", "int"),
+        *prefixed("gait", sched_gait),
+    ]
+
+
 class Controller:
     """Torques for ``robot`` from its state and a velocity command.
 
     Call :meth:`step` at ``rate_hz`` (the simulator or the robot holds the torques between
-    ticks); it returns ``(tau, terms)``: ``(nj,)`` joint torques
-    (N m, actuated joints in Pinocchio's velocity order) and the named internals to log.
+    ticks); it returns the ``(nj,)`` joint torques (N m, actuated joints in Pinocchio's
+    velocity order). A logger declares the internals it records with :meth:`term_fields`,
+    binds them with :meth:`bind_terms` and reads them after each step with :meth:`write_terms`.
     """
 
     def __init__(
@@ -132,6 +163,9 @@ class Controller:
         self._ref_xy: FloatArray | None = None
         self._leg_names = robot.leg_names
         self._ref_yaw = 0.0
+        self._wrench = np.zeros(6)
+        self._forces = np.zeros((n_legs, 3))
+        self._t = 0.0
 
     def _leg_mass(self, joints: tuple[str, ...]) -> float:
         m = self.robot.model
@@ -154,7 +188,9 @@ class Controller:
         self._ref_xy = s.base_pos[:2].copy()
         self._ref_yaw = yaw_of(self.kin.R)
 
-    def step(self, s: RobotState, cmd: Command) -> tuple[FloatArray, dict[str, Any]]:
+    def step(self, s: RobotState, cmd: Command) -> FloatArray:
+        """The joint torques for this tick (see the class docstring); :meth:`write_terms`
+        then gives this tick's internals for a log."""
         if self._ref_xy is None:
             self.reset(s)
         kin = self.kin
@@ -253,7 +289,8 @@ class Controller:
             np.maximum(tau, self.tau_lo, out=tau), self.tau_hi, out=tau
         )  # np.clip: 10x slower
         self.tau = tau
-        return tau, self._terms(wrench, forces, t)
+        self._wrench, self._forces, self._t = wrench, forces, t
+        return tau
 
     def _body_wrench(
         self, s: RobotState, v_cmd: FloatArray, cmd: Command, stance: tuple[bool, ...]
@@ -316,28 +353,33 @@ class Controller:
         wrench[3:] = I_world @ alpha
         return wrench
 
-    def _terms(self, wrench: FloatArray, forces: FloatArray, t: float) -> dict[str, Any]:
-        legs = {}
-        f = forces.tolist()
-        for k, name in enumerate(self._leg_names):
-            st = self.legs[k]
-            legs[name] = {
-                "swing": int(st.mode == SWING),
-                "mode_time_s": t - st.since_s,
-                "steps": st.steps,
-                "target": st.target.tolist(),
-                "force_cmd": f[k],
-            }
-        gait = dict(self.scheduler.terms())
-        for name, extra in gait.pop("legs", {}).items():  # per-leg decisions join each leg
-            legs[name].update(extra)
-        return {
-            "scheduler": self.scheduler.name,
-            "legs": legs,
-            "wrench_cmd": wrench.tolist(),
-            "surface_vel": self.surface_vel.tolist(),
-            "qp_iterations": self.qp.last_iterations,
-            "qp_solved": int(self.qp.solved),
-            "qp_failures": self.qp.failures,
-            "gait": gait,
-        }
+    def term_fields(self) -> list[Field]:
+        """The internals :meth:`write_terms` logs each tick (names relative to its prefix)."""
+        return term_fields(self._leg_names, *self.scheduler.term_fields())
+
+    def bind_terms(self, layout: RecordLayout, prefix: str) -> None:
+        """Where :meth:`write_terms` writes in records of ``layout`` (fields under ``prefix``)."""
+        c = layout.cols
+        p = f"{prefix}.legs.*"
+        self._c_swing, self._c_mode_time = c(f"{p}.swing"), c(f"{p}.mode_time_s")
+        self._c_steps, self._c_target = c(f"{p}.steps"), c(f"{p}.target")
+        self._c_force = c(f"{p}.force_cmd")
+        self._c_wrench, self._c_surface = c(f"{prefix}.wrench_cmd"), c(f"{prefix}.surface_vel")
+        self._c_qp = c(f"{prefix}.qp_iterations")[0], c(f"{prefix}.qp_solved")[0]
+        self._c_qp_fail = c(f"{prefix}.qp_failures")[0]
+        self.scheduler.bind_terms(layout, f"{prefix}.legs", f"{prefix}.gait")
+
+    def write_terms(self, v: FloatArray) -> None:
+        """This tick's internals into record ``v`` (after :meth:`step`, :meth:`bind_terms`)."""
+        legs, t = self.legs, self._t
+        v[self._c_swing] = [st.mode == SWING for st in legs]
+        v[self._c_mode_time] = [t - st.since_s for st in legs]
+        v[self._c_steps] = [st.steps for st in legs]
+        v[self._c_target] = np.concatenate([st.target for st in legs])
+        v[self._c_force] = self._forces.ravel()
+        v[self._c_wrench] = self._wrench
+        v[self._c_surface] = self.surface_vel
+        v[self._c_qp[0]] = self.qp.last_iterations
+        v[self._c_qp[1]] = self.qp.solved
+        v[self._c_qp_fail] = self.qp.failures
+        self.scheduler.write_terms(v)

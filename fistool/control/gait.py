@@ -15,6 +15,7 @@ from numpy.typing import NDArray
 
 from fistool.control.kinematics import Kinematics
 from fistool.control.state import STANCE, Command, RobotState
+from fistool.records import Field, RecordLayout
 
 FloatArray = NDArray[np.float64]
 GRAVITY = 9.81
@@ -83,8 +84,18 @@ class GaitScheduler(Protocol):
         """``(3,)`` touchdown target of swinging leg ``leg``, world, m (re-planned every tick)."""
         ...
 
-    def terms(self) -> dict[str, float]:
-        """Scheduler internals to log this tick (numbers only)."""
+    @staticmethod
+    def term_fields() -> tuple[list[Field], list[Field]]:
+        """The internals it logs: per-leg fields, then gait-wide ones (see ``fistool.records``)."""
+        ...
+
+    def bind_terms(self, layout: RecordLayout, legs_prefix: str, gait_prefix: str) -> None:
+        """Where :meth:`write_terms` writes: its per-leg fields under ``{legs_prefix}.<LEG>``,
+        its gait-wide ones under ``gait_prefix``."""
+        ...
+
+    def write_terms(self, v: FloatArray) -> None:
+        """This tick's internals into record ``v``."""
         ...
 
 
@@ -159,8 +170,15 @@ class StandScheduler:
     def touchdown_target(self, ctx: GaitContext, leg: int) -> FloatArray:
         return ctx.legs[leg].liftoff_pos
 
-    def terms(self) -> dict[str, float]:
-        return {}
+    @staticmethod
+    def term_fields() -> tuple[list[Field], list[Field]]:
+        return [], []
+
+    def bind_terms(self, layout: RecordLayout, legs_prefix: str, gait_prefix: str) -> None:
+        pass
+
+    def write_terms(self, v: FloatArray) -> None:
+        pass
 
 
 class ClockedScheduler:
@@ -209,8 +227,15 @@ class ClockedScheduler:
     def touchdown_target(self, ctx: GaitContext, leg: int) -> FloatArray:
         return raibert_target(ctx, leg, self.gain, self.max_step_m)
 
-    def terms(self) -> dict[str, float]:
-        return {"phase": self.phase}
+    @staticmethod
+    def term_fields() -> tuple[list[Field], list[Field]]:
+        return [], [Field("phase", "1", "phase of the gait cycle, 0 to 1")]
+
+    def bind_terms(self, layout: RecordLayout, legs_prefix: str, gait_prefix: str) -> None:
+        self._c_phase = int(layout.cols(f"{gait_prefix}.phase")[0])
+
+    def write_terms(self, v: FloatArray) -> None:
+        v[self._c_phase] = self.phase
 
 
 __all__ = [

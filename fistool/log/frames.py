@@ -1,9 +1,10 @@
 """Logs as pandas DataFrames: one per channel, one row per message, columns by field path.
 
 Nested fields become dotted column names (``base.pos.x``, ``foot.LF.x_hip``), list items their
-index (``joint.q.3``); the index is simulated time in seconds. Flattening uses a function
-generated from the first message's shape (one call per message instead of a recursive walk), so
-a 60 s, 500 Hz log reads in about a second.
+index (``joint.q.3``); the index is simulated time in seconds. A channel with a record layout
+(``/state``) is decoded in one gather over all its messages (:func:`fistool.log.encoding.
+decode_payloads`), its columns exactly the layout's; a labelled field's column holds the labels.
+JSON channels are flattened by a function built from the first message's shape.
 """
 
 from __future__ import annotations
@@ -19,7 +20,9 @@ import numpy as np
 import pandas as pd
 
 from fistool.errors import DamagedLogWarning, UnfinishedLogWarning
+from fistool.log.encoding import decode_payloads
 from fistool.log.reader import DamagedSpan, LogData, no_gc, read_log
+from fistool.records import RecordLayout
 
 
 @dataclass
@@ -128,6 +131,20 @@ def to_frame(messages: list[tuple[int, Any]]) -> pd.DataFrame:
     return df
 
 
+def layout_frame(layout: RecordLayout, messages: list[tuple[int, bytes]]) -> pd.DataFrame:
+    """One layout channel's ``(log_time_ns, bytes)`` list as a DataFrame indexed by time in s."""
+    times = np.fromiter((t for t, _ in messages), dtype=np.int64, count=len(messages))
+    vals = decode_payloads(layout, [m for _, m in messages])
+    df = pd.DataFrame(vals, columns=layout.columns)
+    for f in layout.fields:
+        if f.labels:
+            names = np.array(f.labels, dtype=object)
+            for c in f.columns:
+                df[c] = names[df[c].to_numpy().astype(int)]
+    df.index = pd.Index(times / 1e9, name="t")
+    return df
+
+
 def load_frames(
     path: str | Path,
     start_s: float | None = None,
@@ -158,7 +175,10 @@ def load_frames(
         if start_s is not None or end_s is not None:
             msgs = [(t, m) for t, m in msgs if lo <= t <= hi]
         with no_gc():
-            frames[topic] = to_frame(msgs)
+            if topic in data.layouts:
+                frames[topic] = layout_frame(data.layouts[topic], msgs)
+            else:
+                frames[topic] = to_frame(msgs)
     return LogFrames(
         str(path), frames, data.meta, data.summary, data.mjcf, data.unfinished, data.damaged
     )

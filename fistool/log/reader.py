@@ -36,7 +36,9 @@ from mcap.records import Attachment, Channel, Chunk, DataEnd, Footer, Header, Me
 from mcap.stream_reader import breakup_chunk
 
 from fistool.errors import LogFormatError
-from fistool.log.schema import META_NAME, MJCF_ATTACHMENT, PROFILE, SUMMARY_NAME
+from fistool.log.encoding import decode_payloads
+from fistool.log.schema import LAYOUT_KEY, META_NAME, MJCF_ATTACHMENT, PROFILE, SUMMARY_NAME
+from fistool.records import RecordLayout
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 _FRAME = 9  # opcode (1 byte) + record length (8 bytes, little-endian)
@@ -78,7 +80,10 @@ class LogData:
         meta: the run's provenance (scenario text, parameters, robot, versions, seed, ...).
         summary: the run's outcome, or None if the run never finished.
         mjcf: the simulated model, as MJCF text.
-        messages: per topic, ``(log_time_ns, decoded message)`` in time order.
+        messages: per topic, ``(log_time_ns, message)`` in time order: decoded JSON, or for a
+            channel with a record layout (``/state``) the message's bytes (decode them all at
+            once with :meth:`values`, or one by one with :meth:`records`).
+        layouts: the record layout of each such channel.
         unfinished: the file ends without MCAP's footer (killed run or still being written).
         damaged: what could not be read as written (empty for an intact log).
     """
@@ -90,6 +95,19 @@ class LogData:
     messages: dict[str, list[tuple[int, Any]]] = field(default_factory=dict)
     unfinished: bool = False
     damaged: list[DamagedSpan] = field(default_factory=list)
+    layouts: dict[str, RecordLayout] = field(default_factory=dict)
+
+    def values(self, topic: str) -> Any:
+        """``(N, size)`` float array of a layout channel's messages, in :attr:`messages` order."""
+        return decode_payloads(self.layouts[topic], [m for _, m in self.messages.get(topic, [])])
+
+    def records(self, topic: str) -> list[tuple[int, dict[str, Any]]]:
+        """A channel's messages as ``(log_time_ns, nested dict)`` (JSON ones as they are)."""
+        if topic not in self.layouts:
+            return list(self.messages.get(topic, []))
+        layout = self.layouts[topic]
+        times = [t for t, _ in self.messages.get(topic, [])]
+        return [(t, layout.unflatten(v)) for t, v in zip(times, self.values(topic), strict=True)]
 
 
 def _decode_meta(md: dict[str, str]) -> dict[str, Any]:
@@ -177,6 +195,7 @@ class _Walk:
         self.topics = topics
         self.out = LogData(path)
         self.channels: dict[int, str] = {}
+        self.binary: set[int] = set()  # channels whose messages stay bytes (record layouts)
         self.profile: str | None = None
         self.last_end_ns: int | None = None  # time of the last message of an intact chunk
         self.pending: str | None = None  # damage waiting for the next intact chunk's start
@@ -229,7 +248,8 @@ class _Walk:
             elif isinstance(rec, Attachment) and rec.name == MJCF_ATTACHMENT:
                 self._attachment(rec, body)
             elif isinstance(rec, Channel):
-                self.channels.setdefault(rec.id, rec.topic)  # summary section: a lost definition
+                if rec.id not in self.channels:  # summary section: a lost definition
+                    self._channel(rec)
             elif isinstance(rec, DataEnd):
                 data_end = (pos - _FRAME - length, rec)
             elif isinstance(rec, Footer):
@@ -253,7 +273,8 @@ class _Walk:
             if topic is None:
                 lost += 1
             elif self.topics is None or topic in self.topics:
-                out.messages.setdefault(topic, []).append((t, orjson.loads(raw)))
+                msg = raw if channel_id in self.binary else orjson.loads(raw)
+                out.messages.setdefault(topic, []).append((t, msg))
         if lost:
             self._lost(None, None, f"{lost} messages of a channel whose definition was lost")
         out.unfinished = not finished
@@ -312,9 +333,11 @@ class _Walk:
                     if topic is None:  # defined in a damaged chunk: the summary section may say
                         self.orphans.append((rec.channel_id, t, rec.data))
                     elif self.topics is None or topic in self.topics:
-                        decoded.append((topic, t, loads(rec.data)))
+                        raw = rec.data
+                        msg = raw if rec.channel_id in self.binary else loads(raw)
+                        decoded.append((topic, t, msg))
                 elif isinstance(rec, Channel):
-                    self.channels[rec.id] = rec.topic
+                    self._channel(rec)
         except orjson.JSONDecodeError:
             self._damage("message not JSON")
             return
@@ -326,6 +349,18 @@ class _Walk:
             messages.setdefault(topic, []).append((t, msg))
         if last_ns is not None:
             self.last_end_ns = last_ns
+
+    def _channel(self, ch: Channel) -> None:
+        self.channels[ch.id] = ch.topic
+        if ch.message_encoding != "json":
+            self.binary.add(ch.id)
+        layout = ch.metadata.get(LAYOUT_KEY)
+        if layout is None:
+            return
+        try:
+            self.out.layouts[ch.topic] = RecordLayout.from_json(json.loads(layout))
+        except (ValueError, TypeError, KeyError):
+            self._lost(None, None, f"channel {ch.topic}'s record layout is damaged")
 
     def _attachment(self, att: Attachment, body: bytes) -> None:
         if not _intact(att, body):

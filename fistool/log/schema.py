@@ -1,7 +1,9 @@
 """Channels of a fistool log and their schemas.
 
-``/state`` carries one JSON message per control tick (see :func:`fistool.sim.runner` for its
-fields: ``base``, ``joint``, ``foot.<LEG>``, ``cmd``, ``belts``, ``ext``, ``ctrl``); ``/tf``
+``/state`` carries one protobuf message per control tick, of the run's record layout
+(:mod:`fistool.sim.record` declares it: ``base``, ``joint``, ``foot.<LEG>``, ``cmd``, ``belts``,
+``ext``, ``ctrl``; ``docs/log-schema.md`` lists every field), the layout as JSON in the
+channel's metadata under :data:`LAYOUT_KEY`; ``/tf``
 carries the base pose as ``foxglove.FrameTransform`` so Foxglove's 3D panel shows the robot's
 base moving over the world. Metadata record ``fistool`` holds the run's provenance, ``summary``
 the outcome; attachment ``model.xml`` is the MJCF the run simulated.
@@ -13,7 +15,9 @@ from typing import Any
 
 STATE_TOPIC = "/state"
 TF_TOPIC = "/tf"
-STATE_SCHEMA_NAME = "fistool.State"
+STATE_MESSAGE = "State"
+STATE_SCHEMA_NAME = f"fistool.{STATE_MESSAGE}"
+LAYOUT_KEY = "fistool.layout"
 PROFILE = "fistool"
 META_NAME = "fistool"
 SUMMARY_NAME = "summary"
@@ -48,24 +52,3 @@ FRAME_TRANSFORM_SCHEMA: dict[str, Any] = {
         },
     },
 }
-
-
-def json_schema_of(value: Any, title: str | None = None) -> dict[str, Any]:
-    """A JSON schema describing ``value``'s shape (from the first record of a run)."""
-    if isinstance(value, bool):
-        out: dict[str, Any] = {"type": "boolean"}
-    elif isinstance(value, int):
-        out = {"type": "integer"}
-    elif isinstance(value, float):
-        out = {"type": "number"}
-    elif isinstance(value, str):
-        out = {"type": "string"}
-    elif isinstance(value, dict):
-        out = {"type": "object", "properties": {k: json_schema_of(v) for k, v in value.items()}}
-    elif isinstance(value, list | tuple):
-        out = {"type": "array", "items": json_schema_of(value[0]) if value else {}}
-    else:
-        out = {}
-    if title:
-        out["title"] = title
-    return out

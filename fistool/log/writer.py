@@ -1,9 +1,9 @@
 """MCAP log writer: the runner's tick sink.
 
-JSON messages (orjson) with JSON schemas, chosen over protobuf by ``benchmarks/bench_log.py``:
-both write far above real time here, JSON needs no generated code for the per-tick record,
-keeps every field visible to Foxglove and pandas alike, and stays readable without fistool.
-log_time = publish_time = simulated time. The file is flushed every simulated second (the
+``/state`` is protobuf with a schema generated from the run's record layout
+(:mod:`fistool.log.encoding`; the layout itself, with units and meanings, rides in the channel's
+metadata); ``/tf`` is JSON ``foxglove.FrameTransform``. Both are read by Foxglove and by any
+MCAP library without fistool. log_time = publish_time = simulated time. The file is flushed every simulated second (the
 runner calls :meth:`McapSink.flush`), so a killed run loses at most that; a finished run ends
 with a ``summary`` metadata record and MCAP's footer.
 """
@@ -18,20 +18,24 @@ from typing import Any
 
 import orjson
 from mcap.writer import CompressionType, Writer
+from numpy.typing import NDArray
 
 from fistool.errors import LogFormatError, OutputFileError
 from fistool.files import make_folder
+from fistool.log.encoding import TickEncoder, file_descriptor_set
 from fistool.log.schema import (
     FRAME_TRANSFORM_SCHEMA,
+    LAYOUT_KEY,
     META_NAME,
     MJCF_ATTACHMENT,
     PROFILE,
+    STATE_MESSAGE,
     STATE_SCHEMA_NAME,
     STATE_TOPIC,
     SUMMARY_NAME,
     TF_TOPIC,
-    json_schema_of,
 )
+from fistool.records import RecordLayout
 
 
 def check_log_path(path: str | Path) -> Path:
@@ -65,10 +69,8 @@ class McapSink:
         """``tf_period_s``: the base's FrameTransform is written every this many seconds (50 Hz
         is smooth in Foxglove's 3D panel; every state field is in ``/state`` at full rate).
 
-        ``compression``: zstd chunks by default. Measured on a 20 s go1 utility run (the
-        same messages): 42.6 MB per simulated minute against lz4's 75.0, at the same run and
-        read time (zstd level 1 would give 33 MB/min, but mcap's writer takes no level).
-        Foxglove and every MCAP reader read both."""
+        ``compression``: zstd chunks by default (Foxglove and every MCAP reader read zstd
+        and lz4; zstd's files were 43 % the size of lz4's at the same write and read time)."""
         self.path = check_log_path(path)
         try:
             self._f = open(self.path, "wb")  # noqa: SIM115 - closed in finish()
@@ -87,12 +89,13 @@ class McapSink:
         )
         self._state_ch: int | None = None
         self._tf_ch: int | None = None
+        self._enc: TickEncoder | None = None
         self._finished = False
         self.messages = 0
         self._tf_period_ns = int(round(tf_period_s * 1e9))
         self._next_tf_ns = 0
 
-    def start(self, meta: dict[str, Any], mjcf_xml: str) -> None:
+    def start(self, meta: dict[str, Any], mjcf_xml: str, layout: RecordLayout) -> None:
         from fistool import __version__
 
         w = self._w
@@ -101,37 +104,40 @@ class McapSink:
             "foxglove.FrameTransform", "jsonschema", json.dumps(FRAME_TRANSFORM_SCHEMA).encode()
         )
         self._tf_ch = w.register_channel(TF_TOPIC, "json", tf_schema)
+        state_schema = w.register_schema(
+            STATE_SCHEMA_NAME, "protobuf", file_descriptor_set(layout, STATE_MESSAGE)
+        )
+        self._state_ch = w.register_channel(
+            STATE_TOPIC,
+            "protobuf",
+            state_schema,
+            metadata={LAYOUT_KEY: json.dumps(layout.to_json())},
+        )
+        self._enc = TickEncoder(layout)
+        self._pos = layout.cols("base.pos.*")
+        self._quat = layout.cols("base.quat.*")  # w, x, y, z
         w.add_metadata(META_NAME, _meta_strings(meta))
         w.add_attachment(0, 0, MJCF_ATTACHMENT, "application/xml", mjcf_xml.encode())
         w.flush()
 
-    def tick(self, t_s: float, record: dict[str, Any]) -> None:
-        w = self._w
+    def tick(self, t_s: float, record: NDArray[Any]) -> None:
+        w, enc = self._w, self._enc
+        assert enc is not None and self._state_ch is not None and self._tf_ch is not None
         ns = int(round(t_s * 1e9))
-        if self._state_ch is None:
-            schema = w.register_schema(
-                STATE_SCHEMA_NAME,
-                "jsonschema",
-                json.dumps(json_schema_of(record, STATE_SCHEMA_NAME)).encode(),
-            )
-            self._state_ch = w.register_channel(STATE_TOPIC, "json", schema)
-        w.add_message(
-            self._state_ch, ns, orjson.dumps(record, option=orjson.OPT_SERIALIZE_NUMPY), ns
-        )
+        w.add_message(self._state_ch, ns, enc.encode(record), ns)
         self.messages += 1
         if ns < self._next_tf_ns:
             return
         self._next_tf_ns += self._tf_period_ns
-        b = record["base"]
-        p, q = b["pos"], b["quat"]
+        x, y, z = record[self._pos].tolist()
+        qw, qx, qy, qz = record[self._quat].tolist()
         tf = {
             "timestamp": {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000},
             "parent_frame_id": "world",
             "child_frame_id": "base",
-            "translation": p,
-            "rotation": {"x": q["x"], "y": q["y"], "z": q["z"], "w": q["w"]},
+            "translation": {"x": x, "y": y, "z": z},
+            "rotation": {"x": qx, "y": qy, "z": qz, "w": qw},
         }
-        assert self._tf_ch is not None
         w.add_message(self._tf_ch, ns, orjson.dumps(tf), ns)
         self.messages += 1
 

@@ -15,7 +15,7 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, NamedTuple, Protocol
+from typing import Any, Protocol
 
 import mujoco
 import numpy as np
@@ -23,11 +23,13 @@ from numpy.typing import NDArray
 
 from fistool.control.controller import Controller
 from fistool.control.state import Command, RobotState
+from fistool.records import RecordLayout
 from fistool.robot.model import RobotModel, load_robot, restrict_leg_motion
 from fistool.robot.override import load_override
 from fistool.sim.contacts import count_steps
 from fistool.sim.disturbance import LeashModel, PushSchedule
 from fistool.sim.mjcf import compile_spec, pin_to_qpos, robot_spec, sim_index
+from fistool.sim.record import TickRecorder, TickWorld
 from fistool.sim.scenario import Scenario
 from fistool.sim.schedules import belt_speeds, command_at
 from fistool.sim.world import add_world, enable_belts, surface_at
@@ -35,30 +37,13 @@ from fistool.sim.world import add_world, enable_belts, surface_at
 FloatArray = NDArray[np.float64]
 
 
-class TickWorld(NamedTuple):
-    """What the simulator saw and applied in one tick, for the log record."""
-
-    contact: list[bool]
-    force: list[list[float]]
-    surface: list[str]
-    R: FloatArray
-    cmd: Command
-    speeds: list[float]
-    f_ext: FloatArray
-    torque: FloatArray
-    push_i: int
-    tension: float
-    handle: FloatArray | None
-    v_surf: float
-    v_over: float
-
-
 class TickSink(Protocol):
-    """Receives the run: metadata first, one record per control tick, then the summary."""
+    """Receives the run: metadata and the record layout first, one record per control tick
+    (a ``(layout.size,)`` array, reused: copy what you keep), then the summary."""
 
-    def start(self, meta: dict[str, Any], mjcf_xml: str) -> None: ...
+    def start(self, meta: dict[str, Any], mjcf_xml: str, layout: RecordLayout) -> None: ...
 
-    def tick(self, t_s: float, record: dict[str, Any]) -> None: ...
+    def tick(self, t_s: float, record: FloatArray) -> None: ...
 
     def flush(self) -> None: ...
 
@@ -287,8 +272,20 @@ class ScenarioRun:
         summary = RunSummary(sc.name, r.name, sc.controller.kind, notes=self.notes)
         legs = r.leg_names
         n_legs = len(legs)
+        recorder = None
         if sink is not None:
-            sink.start(meta or {}, self.mjcf_xml)
+            recorder = TickRecorder(
+                sc,
+                self.controller,
+                len(idx.qpos_adr),
+                [s.name for s in self.surfaces],
+                self.leash is not None,
+            )
+            sink.start(
+                meta or {},
+                self.mjcf_xml,
+                recorder.layout,
+            )
         view = self._open_viewer(summary) if viewer else None
         frames, renderer = self._open_renderer(video, summary)
         dt = 1.0 / sc.rates.control_hz
@@ -334,7 +331,7 @@ class ScenarioRun:
                     m.geom_surfacevel[gid, 0] = -v
                 cmd = self._command(t)
                 s = self.state(contact)
-                tau, terms = self.controller.step(s, cmd)
+                tau = self.controller.step(s, cmd)
                 d.ctrl[act] = tau
                 R = d.xmat[base_body].reshape(3, 3)
                 yaw = math.atan2(R[1, 0], R[0, 0])
@@ -357,7 +354,7 @@ class ScenarioRun:
                 c, sn = math.cos(yaw), math.sin(yaw)
                 v_over = (d.qvel[0] - v_surf) * c + d.qvel[1] * sn
                 distance += float(v_over) * dt
-                if sink is not None:
+                if recorder is not None:
                     world = TickWorld(
                         contact,
                         force,
@@ -373,7 +370,10 @@ class ScenarioRun:
                         v_surf,
                         float(v_over),
                     )
-                    sink.tick(t, self._record(t, s, tau, terms, world))
+                    rec = recorder.record(
+                        d.qpos, d.qvel, d.qpos[idx.qpos_adr], d.qvel[idx.dof_adr], tau, world
+                    )
+                    sink.tick(t, rec)
                     if t >= next_flush:
                         sink.flush()
                         next_flush += 1.0
@@ -414,72 +414,6 @@ class ScenarioRun:
 
     def _command(self, t: float) -> Command:
         return command_at(self.sc.command, t, self.sc.command_ramp_s)
-
-    def _record(
-        self, t: float, s: RobotState, tau: FloatArray, terms: dict[str, Any], w: TickWorld
-    ) -> dict[str, Any]:
-        """One tick's log record (see docs/scenarios.md for its fields)."""
-        contact, force, surface, R, cmd = w.contact, w.force, w.surface, w.R, w.cmd
-        speeds, f_ext, torque, push_i = w.speeds, w.f_ext, w.torque, w.push_i
-        tension, handle, v_surf, v_over = w.tension, w.handle, w.v_surf, w.v_over
-        # Logged from the simulator (ground truth), not the controller's noisy estimate.
-        d, idx = self.d, self.idx
-        kin = self.controller.kin
-        px, py, pz = d.qpos[0:3].tolist()
-        qw, qx, qy, qz = d.qpos[3:7].tolist()
-        vx, vy, vz = d.qvel[0:3].tolist()
-        wx, wy, wz = (R @ d.qvel[3:6]).tolist()
-        yaw = math.atan2(R[1, 0], R[0, 0])
-        c, sn = math.cos(yaw), math.sin(yaw)
-        feet = {}
-        fp = kin.foot_pos.tolist()
-        hp = kin.hip_pos.tolist()
-        for k, name in enumerate(self._leg_names):
-            dx, dy, dz = fp[k][0] - hp[k][0], fp[k][1] - hp[k][1], fp[k][2] - hp[k][2]
-            fx, fy, fz = force[k]
-            feet[name] = {
-                "contact": int(contact[k]),
-                "force": {"x": fx, "y": fy, "z": fz},
-                "x": fp[k][0],
-                "y": fp[k][1],
-                "z": fp[k][2],
-                "x_hip": c * dx + sn * dy,  # heading frame
-                "y_hip": -sn * dx + c * dy,
-                "z_hip": dz,
-                "surface": surface[k],
-            }
-        roll = float(np.arctan2(R[2, 1], R[2, 2]))
-        pitch = float(np.arcsin(max(-1.0, min(1.0, -R[2, 0]))))
-        rec = {
-            "t": t,
-            "base": {
-                "pos": {"x": px, "y": py, "z": pz},
-                "quat": {"w": qw, "x": qx, "y": qy, "z": qz},
-                "rpy": {"roll": roll, "pitch": pitch, "yaw": yaw},
-                "vel": {"x": vx, "y": vy, "z": vz},
-                "omega": {"x": wx, "y": wy, "z": wz},
-                "v_over_surface": v_over,
-                "surface_vel_x": v_surf,
-            },
-            "joint": {
-                "q": d.qpos[idx.qpos_adr].tolist(),
-                "qd": d.qvel[idx.dof_adr].tolist(),
-                "tau": tau.tolist(),
-            },
-            "foot": feet,
-            "cmd": {"vx": cmd.vx_mps, "vy": cmd.vy_mps, "yaw_rate": cmd.yaw_rate_rps},
-            "belts": {b.name: v for b, v in zip(self.sc.world.belts, speeds, strict=True)},
-            "ext": {
-                "force": dict(zip("xyz", f_ext.tolist(), strict=True)),
-                "torque": dict(zip("xyz", torque.tolist(), strict=True)),
-                "push": push_i,
-                "leash_tension": tension,
-            },
-            "ctrl": terms,
-        }
-        if handle is not None:
-            rec["ext"]["handle"] = dict(zip("xyz", handle.tolist(), strict=True))
-        return rec
 
     def _open_viewer(self, summary: RunSummary) -> Any:
         if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):

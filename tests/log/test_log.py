@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from mcap.writer import Writer
 
@@ -16,6 +17,7 @@ from fistool.errors import LogFormatError
 from fistool.log.reader import read_log
 from fistool.log.record import run_and_log
 from fistool.log.writer import McapSink, check_log_path
+from fistool.records import RecordLayout, vector
 
 
 @pytest.fixture(scope="module")
@@ -30,12 +32,13 @@ def test_round_trip_holds_every_tick_provenance_and_model(logged):
     state = log.messages["/state"]
     tf = log.messages["/tf"]
     assert len(state) == 1250 and len(tf) == 125  # /tf at 50 Hz
-    t0, first = state[0]
-    assert t0 == 0 and first["t"] == 0.0
+    t0, _ = state[0]
+    assert t0 == 0
+    records = log.records("/state")
     # log_time is simulated time.
     assert state[100][0] == pytest.approx(100 * 2_000_000, abs=10)
-    rec = state[-1][1]
-    for key in ("base", "joint", "foot", "cmd", "belts", "ext", "ctrl"):
+    rec = records[-1][1]
+    for key in ("base", "joint", "foot", "cmd", "ext", "ctrl"):  # no belts in this world
         assert key in rec
     assert set(rec["foot"]) == {"LF", "RF", "LH", "RH"}
     assert len(rec["joint"]["q"]) == 12 and "x_hip" in rec["foot"]["LF"]
@@ -62,19 +65,15 @@ def test_unfinished_log_is_read_up_to_its_last_flush(logged, tmp_path):
 def test_aborted_sink_leaves_a_readable_file(tmp_path):
     p = tmp_path / "a.mcap"
     sink = McapSink(p)
-    sink.start({"scenario": "x"}, "<mujoco/>")
+    layout = RecordLayout((*vector("base.pos", "m", "p"), *vector("base.quat", "1", "q", "wxyz")))
+    sink.start({"scenario": "x"}, "<mujoco/>", layout)
     for i in range(10):
-        sink.tick(
-            i * 0.002,
-            {
-                "t": i * 0.002,
-                "base": {"pos": {"x": 0, "y": 0, "z": 0}, "quat": {"w": 1, "x": 0, "y": 0, "z": 0}},
-            },
-        )
+        sink.tick(i * 0.002, np.array([0.0, 0.0, i, 1.0, 0.0, 0.0, 0.0]))
     sink.flush()
     sink.abort()
     log = read_log(p)
     assert log.unfinished and len(log.messages["/state"]) == 10
+    assert log.values("/state")[:, 2].tolist() == list(range(10))
 
 
 def test_bad_files_are_named(tmp_path):

@@ -18,11 +18,12 @@ class ListSink:
         self.summary: dict[str, Any] | None = None
         self.mjcf = ""
 
-    def start(self, meta, mjcf_xml):
-        self.meta, self.mjcf = meta, mjcf_xml
+    def start(self, meta, mjcf_xml, layout):
+        self.meta, self.mjcf, self.layout = meta, mjcf_xml, layout
 
     def tick(self, t_s, record):
-        self.records.append(record)
+        # The record array is reused between ticks: keep a decoded copy, with the tick's time.
+        self.records.append({**self.layout.unflatten(record), "t": t_s})
 
     def flush(self):
         pass

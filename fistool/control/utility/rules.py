@@ -47,3 +47,13 @@ RECOVERY_FIELDS = (
     "nominal_x_m",
     "touchdown_x_m",
 )
+# Unit and meaning of each recovery field (NaN while no recovery step is planned).
+RECOVERY_DOC = {
+    "impulse_x_Ns": ("N s", "horizontal impulse the recovery step must supply"),
+    "impulse_z_Ns": ("N s", "vertical impulse over the recovery horizon"),
+    "horizon_s": ("s", "time left to supply it"),
+    "feasible": ("", "1 if the impulse lies inside the combined FIS", "int"),
+    "margin_Ns": ("N s", "distance of the impulse inside (+) or outside (-) the FIS"),
+    "nominal_x_m": ("m", "touchdown the impulse ratio gives, from the hip"),
+    "touchdown_x_m": ("m", "touchdown chosen for the recovery, from the hip"),
+}

@@ -12,7 +12,9 @@ from fistool.control.params import UtilityParams
 from fistool.control.state import STANCE, SWING
 from fistool.control.utility.onset import _liftoffs_tick
 from fistool.control.utility.rules import (
+    RECOVERY_DOC,
     RECOVERY_FIELDS,
+    RULE_NAMES,
     RULE_NONE,
     S_DIRECTION,
     S_DT,
@@ -26,6 +28,7 @@ from fistool.fis.sets import BACKWARD, FORWARD
 from fistool.fis.tables import FISTables
 from fistool.fis.threshold import marginal_utility_band
 from fistool.fis.utility import touchdown_position
+from fistool.records import Field, RecordLayout
 from fistool.robot.model import RobotModel
 
 
@@ -231,30 +234,53 @@ class UtilityScheduler:
         )  # fmt: skip
         return target
 
-    def terms(self) -> dict[str, object]:
-        legs = {}
-        U, Us, rule, x, td, ub, miss = (
-            a.tolist()
-            for a in (self.U, self.Us, self.rule, self.x, self.td_x, self.u_bar_k, self.miss)
-        )
-        # Always the same shape (NaN where undefined), so the log reads as fixed columns.
-        for k, name in enumerate(self.robot.leg_names):
-            rec = self.recovery_record(k)
-            rec["feasible"] = int(rec["feasible"])
-            legs[name] = {
-                "utility": U[k],
-                "marginal_utility": Us[k],
-                "utility_threshold": ub[k],
-                "support_miss_m": miss[k],
-                "rule": rule[k],
-                "x_hip": x[k],
-                "touchdown_ref_x": td[k],
-                "recovery": rec,
-            }
-        return {
-            "legs": legs,
-            "direction": self.direction,
-            "v_rel_mps": self.v_rel,
-            "dt_s": self.dt,
-            "plants": int(self._plants.sum()),
-        }
+    @staticmethod
+    def term_fields() -> tuple[list[Field], list[Field]]:
+        rule = "; ".join(f"{i} {n}" for i, n in enumerate(RULE_NAMES))
+        leg = [
+            Field("utility", "1", "leg utility U of the stance leg, 0 to 1 (NaN in swing)"),
+            Field("marginal_utility", "1", "marginal utility U*, 0 to 1"),
+            Field("utility_threshold", "1", "the U_bar this leg lifts off at now (NaN in swing)"),
+            Field(
+                "support_miss_m",
+                "m",
+                "fore-aft distance by which the support left if this leg lifts misses the CoM "
+                "(> 0: support behind it; 0: it holds; NaN in swing)",
+            ),
+            Field("rule", "", f"the lift-off rule that decided this tick: {rule}", "int"),
+            Field("x_hip", "m", "foot from its hip along the sweep, heading frame"),
+            Field("touchdown_ref_x", "m", "touchdown point from the hip (impulse ratio)"),
+            *[Field(f"recovery.{n}", *RECOVERY_DOC[n]) for n in RECOVERY_FIELDS],
+        ]
+        gait = [
+            Field("direction", "", "sweep direction of the FIS: 0 forward, 1 backward", "int"),
+            Field("v_rel_mps", "m/s", "low-passed speed over the stance feet along the heading"),
+            Field("dt_s", "s", "FIS time scale delta / v of the first leg"),
+            Field("plants", "", "swinging legs the workspace rule plants now", "int"),
+        ]
+        return leg, gait
+
+    def bind_terms(self, layout: RecordLayout, legs_prefix: str, gait_prefix: str) -> None:
+        c = layout.cols
+        p = f"{legs_prefix}.*"
+        self._c_arrays = [
+            c(f"{p}.{n}")
+            for n in (
+                "utility",
+                "marginal_utility",
+                "utility_threshold",
+                "support_miss_m",
+                "rule",
+                "x_hip",
+                "touchdown_ref_x",
+            )
+        ]
+        self._c_rec = c(f"{p}.recovery.*")
+        self._c_gait = c(f"{gait_prefix}.*")
+
+    def write_terms(self, v: FloatArray) -> None:
+        arrays = (self.U, self.Us, self.u_bar_k, self.miss, self.rule, self.x, self.td_x)
+        for cols, a in zip(self._c_arrays, arrays, strict=True):
+            v[cols] = a
+        v[self._c_rec] = self._rec.ravel()
+        v[self._c_gait] = (self.direction, self.v_rel, self.dt, self._plants.sum())

@@ -1,0 +1,254 @@
+"""The per-tick log record: its fields, declared once, and the one function that fills them.
+
+The runner's own fields (ground truth from the simulator, not the controller's estimate) come
+first, then the controller's under ``ctrl`` (:meth:`~fistool.control.controller.Controller.
+term_fields`). :func:`tick_layout` is the record's whole definition: the log schema, the
+documentation (``docs/log-schema.md``) and the analysis's columns all come from it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from fistool.control.controller import Controller
+from fistool.control.state import Command
+from fistool.records import Field, RecordLayout, per_leg, prefixed, vector
+
+if TYPE_CHECKING:
+    from fistool.sim.scenario import Scenario
+
+FloatArray = NDArray[np.float64]
+
+#: Label of a foot that touches nothing (``foot.<LEG>.surface``).
+NO_SURFACE = ""
+
+
+class TickWorld(NamedTuple):
+    """What the simulator saw and applied in one tick, for the log record."""
+
+    contact: list[bool]
+    force: list[list[float]]
+    surface: list[str]
+    R: FloatArray
+    cmd: Command
+    speeds: list[float]
+    f_ext: FloatArray
+    torque: FloatArray
+    push_i: int
+    tension: float
+    handle: FloatArray | None
+    v_surf: float
+    v_over: float
+
+
+def runner_fields(
+    legs: Sequence[str],
+    n_joints: int,
+    surfaces: Sequence[str],
+    belts: Sequence[str],
+    leash: bool,
+) -> list[Field]:
+    """The simulator's side of a tick record (world frame unless a name says otherwise)."""
+    foot = [
+        Field("contact", "", "1 while the foot touches a surface", "int"),
+        *vector("force", "N", "ground reaction force on the foot, world"),
+        Field("x", "m", "foot contact point, world, x"),
+        Field("y", "m", "foot contact point, world, y"),
+        Field("z", "m", "foot contact point, world, z"),
+        Field("x_hip", "m", "foot from its hip, heading frame, forward"),
+        Field("y_hip", "m", "foot from its hip, heading frame, leftward"),
+        Field("z_hip", "m", "foot from its hip, up"),
+        Field("surface", "", "surface the foot touches ('' none)", "int", labels=tuple(surfaces)),
+    ]
+    out = [
+        *vector("base.pos", "m", "base origin, world"),
+        *vector("base.quat", "1", "base orientation quaternion", axes="wxyz"),
+        Field("base.rpy.roll", "rad", "base roll (about x)"),
+        Field("base.rpy.pitch", "rad", "base pitch (about y)"),
+        Field("base.rpy.yaw", "rad", "base heading (about z)"),
+        *vector("base.vel", "m/s", "base origin velocity, world"),
+        *vector("base.omega", "rad/s", "base angular velocity, world"),
+        Field(
+            "base.v_over_surface", "m/s", "speed over the surface under the base, along the heading"
+        ),
+        Field("base.surface_vel_x", "m/s", "velocity of the surface under the base, world x"),
+        Field("joint.q", "rad", "actuated joint positions (meta `joints` order)", count=n_joints),
+        Field("joint.qd", "rad/s", "actuated joint velocities", count=n_joints),
+        Field("joint.tau", "N m", "joint torques applied", count=n_joints),
+        *per_leg("foot", legs, foot),
+        Field("cmd.vx", "m/s", "commanded forward speed over the world, heading frame"),
+        Field("cmd.vy", "m/s", "commanded leftward speed, heading frame"),
+        Field("cmd.yaw_rate", "rad/s", "commanded yaw rate"),
+        *[
+            Field(f"belts.{b}", "m/s", f"belt {b}'s surface speed (backward positive)")
+            for b in belts
+        ],
+        *vector("ext.force", "N", "external force on the base (pushes, leash), world"),
+        *vector("ext.torque", "N m", "external torque on the base about its CoM, world"),
+        Field("ext.push", "", "index of the push acting (-1: none)", "int"),
+        Field("ext.leash_tension", "N", "leash tension"),
+    ]
+    if leash:
+        out += vector("ext.handle", "m", "leash handle, world")
+    return out
+
+
+def tick_layout(
+    controller: Controller,
+    n_joints: int,
+    surfaces: Sequence[str],
+    belts: Sequence[str],
+    leash: bool,
+) -> RecordLayout:
+    """The whole tick record of a run: the simulator's fields, then the controller's."""
+    legs = controller.robot.leg_names
+    return RecordLayout(
+        (
+            *runner_fields(legs, n_joints, surfaces, belts, leash),
+            *prefixed("ctrl", controller.term_fields()),
+        )
+    )
+
+
+def surface_labels(names: Sequence[str]) -> tuple[str, ...]:
+    """Labels of ``foot.<LEG>.surface``: none first, then each surface once."""
+    return (NO_SURFACE, *dict.fromkeys(names))
+
+
+class TickRecorder:
+    """Fills one preallocated record per tick (:attr:`values`, in :attr:`layout` order)."""
+
+    def __init__(
+        self,
+        sc: Scenario,
+        controller: Controller,
+        n_joints: int,
+        surfaces: Sequence[str],
+        leash: bool,
+    ) -> None:
+        belts = [b.name for b in sc.world.belts]
+        self.labels = surface_labels(surfaces)
+        self._label_of = {s: i for i, s in enumerate(self.labels)}
+        self.layout = L = tick_layout(controller, n_joints, self.labels, belts, leash)
+        self.values = np.zeros(L.size)
+        self.controller = controller
+        controller.bind_terms(L, "ctrl")
+        c = L.cols
+        self._pos, self._quat = c("base.pos.*"), c("base.quat.*")
+        self._rpy, self._vel, self._omega = c("base.rpy.*"), c("base.vel.*"), c("base.omega.*")
+        self._v = c("base.v_over_surface")[0], c("base.surface_vel_x")[0]
+        self._q, self._qd, self._tau = c("joint.q"), c("joint.qd"), c("joint.tau")
+        self._contact, self._force = c("foot.*.contact"), c("foot.*.force.*")
+        self._foot = c("foot.*.[xyz]")
+        self._hip = c("foot.*.[xyz]_hip")
+        self._surface = c("foot.*.surface")
+        self._cmd = c("cmd.*")
+        self._belts = L.cols_under("belts")
+        self._ext = c("ext.force.*"), c("ext.torque.*")
+        self._push, self._tension = c("ext.push")[0], c("ext.leash_tension")[0]
+        self._handle = c("ext.handle.*") if leash else None
+
+    def record(
+        self,
+        qpos: FloatArray,
+        qvel: FloatArray,
+        q: FloatArray,
+        qd: FloatArray,
+        tau: FloatArray,
+        w: TickWorld,
+    ) -> FloatArray:
+        """This tick's record: ``qpos``/``qvel`` the free base's MuJoCo state, ``q``/``qd``
+        the actuated joints'."""
+        v = self.values
+        R = w.R
+        v[self._pos] = qpos[0:3]
+        v[self._quat] = qpos[3:7]
+        yaw = math.atan2(R[1, 0], R[0, 0])
+        roll = math.atan2(R[2, 1], R[2, 2])
+        pitch = math.asin(max(-1.0, min(1.0, -R[2, 0])))
+        v[self._rpy] = (roll, pitch, yaw)
+        v[self._vel] = qvel[0:3]
+        v[self._omega] = R @ qvel[3:6]
+        v[self._v[0]] = w.v_over
+        v[self._v[1]] = w.v_surf
+        v[self._q] = q
+        v[self._qd] = qd
+        v[self._tau] = tau
+        v[self._contact] = w.contact
+        v[self._force] = np.ravel(w.force)
+        kin = self.controller.kin
+        v[self._foot] = kin.foot_pos.ravel()
+        d = kin.foot_pos - kin.hip_pos
+        c, sn = math.cos(yaw), math.sin(yaw)
+        hip = np.empty_like(d)
+        hip[:, 0] = c * d[:, 0] + sn * d[:, 1]  # heading frame
+        hip[:, 1] = -sn * d[:, 0] + c * d[:, 1]
+        hip[:, 2] = d[:, 2]
+        v[self._hip] = hip.ravel()
+        lab = self._label_of
+        v[self._surface] = [lab[s] for s in w.surface]
+        v[self._cmd] = (w.cmd.vx_mps, w.cmd.vy_mps, w.cmd.yaw_rate_rps)
+        if len(self._belts):
+            v[self._belts] = w.speeds
+        v[self._ext[0]] = w.f_ext
+        v[self._ext[1]] = w.torque
+        v[self._push] = w.push_i
+        v[self._tension] = w.tension
+        if self._handle is not None and w.handle is not None:
+            v[self._handle] = w.handle
+        self.controller.write_terms(v)
+        return v
+
+
+def schema_markdown() -> str:
+    """``docs/log-schema.md``: every field of ``/state``, for a quadruped on a world with a
+    belt and a leash (other robots differ in their leg names and joint count only)."""
+    from fistool.control.controller import term_fields
+    from fistool.control.gait import ClockedScheduler, StandScheduler
+    from fistool.control.utility import UtilityScheduler
+
+    legs = ("LF", "RF", "LH", "RH")
+    sim = RecordLayout(
+        tuple(runner_fields(legs, 12, surface_labels(["ground", "belt"]), ["belt"], True))
+    )
+    common = RecordLayout(tuple(prefixed("ctrl", term_fields(legs[:1], [], []))))
+    parts = [
+        "# The `/state` record of a fistool log",
+        "",
+        "Generated from `fistool/sim/record.py` (`python -m fistool.sim.record > "
+        "docs/log-schema.md`); a test keeps it current. One protobuf message per control tick "
+        "(schema `fistool.State`, generated from the run's record layout; the layout with these "
+        "units and meanings is in the channel's metadata under `fistool.layout`). Every value "
+        "is a 32-bit float or integer; NaN where undefined. `fistool.log.frames.load_frames` "
+        "reads the columns below; `LogData.records` gives nested dicts.",
+        "",
+        "Shown for a quadruped (legs `LF RF LH RH`, 12 joints) on a world with a belt named "
+        "`belt` and a leash; `belts.*` and `ext.handle.*` exist only in such worlds.",
+        "",
+        "## Simulator (ground truth)",
+        "",
+        sim.markdown(),
+        "",
+        "## Controller, every scheduler (per leg shown for `LF`)",
+        "",
+        common.markdown(),
+    ]
+    for name, sched in (
+        ("utility", UtilityScheduler),
+        ("baseline-trot, baseline-walk", ClockedScheduler),
+        ("stand", StandScheduler),
+    ):
+        leg, gait = sched.term_fields()
+        fields = [*prefixed("ctrl.legs.LF", leg), *prefixed("ctrl.gait", gait)]
+        parts += ["", f"## Controller `{name}`: its own fields", ""]
+        parts.append(RecordLayout(tuple(fields)).markdown() if fields else "None.")
+    return "\n".join(parts) + "\n"
+
+
+if __name__ == "__main__":
+    print(schema_markdown(), end="")
