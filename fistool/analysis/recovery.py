@@ -83,6 +83,7 @@ def recovery_metrics(
     if len(t) < 2:
         out.update(
             peak_velocity_error_mps=None,
+            band_mps=None,
             time_s=None,
             recovered=False,
             steps=0,

@@ -32,12 +32,11 @@ from fistool.analysis.cot import cost_of_transport
 from fistool.analysis.gait import GaitParams, segment_gait, strides
 from fistool.analysis.recovery import RecoveryParams, recovery_metrics
 from fistool.analysis.segments import command_segments, scenario_of
+from fistool.analysis.summary import SCHEMA, Summary, build, to_json
 from fistool.errors import DamagedLogWarning, LogFormatError, ParameterError, UnfinishedLogWarning
 from fistool.files import atomic_path, make_folder, write_text
 from fistool.log.frames import LogFrames, load_frames
 from fistool.sim.schedules import disturbances
-
-SCHEMA = "fistool.summary/1"
 
 
 @dataclass
@@ -164,7 +163,8 @@ def analyze(
         "warnings": caught,
         "notes": list(summ.get("notes", [])),
     }
-    summary = _clean(summary)
+    # Through the declared records: a missing or undeclared field fails here, by its path.
+    summary = to_json(build(Summary, _clean(summary)))
     seg_df = (
         pd.json_normalize(summary["segments"], sep=".") if summary["segments"] else pd.DataFrame()
     )

@@ -40,6 +40,7 @@ from typing import Any
 
 from fistool.analysis.execute import empty_result
 from fistool.analysis.grid import Grid, expand_grid
+from fistool.analysis.summary import path_problem
 from fistool.config import Seed, from_dict, read_toml, to_dict
 from fistool.errors import FistoolError, ScenarioError
 from fistool.files import atomic_path, make_folder, write_text
@@ -144,6 +145,11 @@ def parse_expectation(text: str, file: str, key: str) -> Expectation:
             key,
             f'expectation {text!r}: expected PATH OP VALUE, e.g. "fell = false" or "steps.LF <= 1"',
         )
+    problem = path_problem(m.group(1))
+    if (
+        problem is not None
+    ):  # a typo would otherwise fail only after every run (docs/summary-schema.md)
+        raise ScenarioError(file, key, f"expectation {text!r}: {problem}")
     return Expectation(text, m.group(1), m.group(2), parse_value(m.group(3)))
 
 

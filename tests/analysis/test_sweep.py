@@ -152,8 +152,15 @@ def test_controllers_side_by_side_on_the_same_runs() -> None:
 def test_an_expectation_shows_what_it_found_as_a_person_reads_it() -> None:
     from fistool.analysis.suite import parse_expectation
 
-    summary = {"stance_s": {"RH": {"mean": 0.3833617021276593}}, "fell": False, "gait": "trot"}
+    summary = {
+        "stance_s": {"RH": {"mean": 0.3833617021276593}},
+        "fell": False,
+        "segments": [{"gait": "trot"}],
+    }
     e = parse_expectation("stance_s.RH.mean <= 0.35", "suite.toml", "expect")
     assert e.check(summary) == (False, "0.3834")
     assert parse_expectation("fell = false", "s", "e").check(summary) == (True, "False")
-    assert parse_expectation("gait = 'trot'", "s", "e").check(summary) == (True, "'trot'")
+    assert parse_expectation("segments.0.gait = 'trot'", "s", "e").check(summary) == (
+        True,
+        "'trot'",
+    )

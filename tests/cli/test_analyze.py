@@ -190,6 +190,18 @@ expect = ["segments.1.gait = 'trot'", "steps.LF > 1000", "segments.7.gait = 'tro
             "grids.0.name: {sed} is not an axis of this grid; axes: scenario, seed",
         ),
         ('suite = "x"\n[[grids]]\nname = "a"\nscenaro = "stand"\n', "did you mean 'scenario'?"),
+        (  # a path no summary can hold: refused before the runs, not after them
+            'suite = "x"\n[[runs]]\nname = "a"\nscenario = "stand"\nexpect = ["atitude.roll_p95_rad < 0.1"]\n',
+            "has no field 'atitude'",
+        ),
+        (
+            'suite = "x"\n[[runs]]\nname = "a"\nscenario = "stand"\nexpect = ["segments.last.gait = \'trot\'"]\n',
+            "segments is a list: give an item number",
+        ),
+        (
+            'suite = "x"\n[[runs]]\nname = "a"\nscenario = "stand"\nexpect = ["fell.at < 1"]\n',
+            "fell is a bool, it has no 'at'",
+        ),
     ],
 )
 def test_bad_suites_fail_before_running(tmp_path: Path, text: str, message: str) -> None:
