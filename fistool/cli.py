@@ -274,7 +274,8 @@ def analyze_log_cmd(
     log: str, out: str | None, start: float | None, end: float | None, no_figures: bool
 ) -> None:
     """Write a report folder for LOG (index.html, report.md, figures, tables, summary.json)."""
-    from fistool.analysis.report import analyze_log, text_summary
+    from fistool.analysis.render import text_summary
+    from fistool.analysis.report import analyze_log
 
     an = analyze_log(log, out, start, end, figures=not no_figures)
     _warn_unfinished(an.warnings)

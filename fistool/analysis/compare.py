@@ -8,7 +8,8 @@ from typing import Any
 import pandas as pd
 
 from fistool.analysis import figures as fig
-from fistool.analysis.report import CSS, _fmt, _html_table, _md_table, analyze
+from fistool.analysis.render import CSS, fmt, html_table, md_table
+from fistool.analysis.report import analyze
 from fistool.errors import LogFormatError
 from fistool.files import atomic_path, write_text
 
@@ -58,7 +59,7 @@ def comparison_table(df: pd.DataFrame) -> list[list[str]]:
         cells = []
         for c, v in zip(cols, r, strict=True):
             missing = v is None or (isinstance(v, float) and v != v)
-            cells.append("-" if missing else _fmt(v, DIGITS.get(c, 2)))
+            cells.append("-" if missing else fmt(v, DIGITS.get(c, 2)))
         rows.append(cells)
     return rows
 
@@ -102,14 +103,14 @@ def compare_logs(paths: list[str | Path], out_dir: str | Path) -> tuple[pd.DataF
     f.tight_layout()
     files += fig.save(f, out, "cot")
     table = comparison_table(df)
-    write_text(out / "report.md", "# Comparison\n\n" + _md_table(table) + "\n\n![cot](cot.png)\n")
+    write_text(out / "report.md", "# Comparison\n\n" + md_table(table) + "\n\n![cot](cot.png)\n")
     import base64
 
     img = base64.b64encode((out / "cot.png").read_bytes()).decode()
     write_text(
         out / "index.html",
         f"<!doctype html><html><head><meta charset='utf-8'><title>Comparison</title><style>{CSS}</style></head><body><h1>Comparison</h1>"
-        f"{_html_table(table)}<img src='data:image/png;base64,{img}'/></body></html>",
+        f"{html_table(table)}<img src='data:image/png;base64,{img}'/></body></html>",
     )
     files += [out / "report.md", out / "index.html"]
     return df, files

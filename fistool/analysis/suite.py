@@ -417,7 +417,7 @@ def _record(path: Path, key: str, res: dict[str, Any]) -> None:
 
 
 def write_suite_report(res: SuiteResult) -> None:
-    from fistool.analysis.report import CSS, _html_table, _md_table
+    from fistool.analysis.render import CSS, html_table, md_table
 
     out = res.out_dir
     n_fail = sum(not r["pass"] for r in res.rows)
@@ -478,13 +478,13 @@ def write_suite_report(res: SuiteResult) -> None:
         csv.writer(f).writerows(table)
     write_text(
         out / "report.md",
-        f"# {title}\n\n{res.suite.description}\n\n{_maps_md(maps, maps_md)}{_md_table(table)}\n\n## Runs\n\n{_md_table(runs)}\n\n{_ran(res)}\n",
+        f"# {title}\n\n{res.suite.description}\n\n{_maps_md(maps, maps_md)}{md_table(table)}\n\n## Runs\n\n{md_table(runs)}\n\n{_ran(res)}\n",
     )
     classes = {i: ("pass" if r["pass"] else "fail") for i, r in enumerate(res.rows)}
     write_text(
         out / "index.html",
         f"<!doctype html><html><head><meta charset='utf-8'><title>{title}</title><style>{CSS}</style></head><body>"
-        f"<h1>{title}</h1><p>{res.suite.description}</p>{_maps_html(maps, maps_md)}{_html_table(table, classes)}<h2>Runs</h2>{_html_table(runs)}"
+        f"<h1>{title}</h1><p>{res.suite.description}</p>{_maps_html(maps, maps_md)}{html_table(table, classes)}<h2>Runs</h2>{html_table(runs)}"
         f"<p>{_ran(res)} Each run's own report: runs/NAME/index.html; every run's metrics: results.parquet.</p></body></html>",
     )
 

@@ -10,7 +10,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from fistool.robot.model import Leg
+from fistool.robot.leg import Leg
 
 FloatArray = NDArray[np.float64]
 IK_TOL_M = 1e-6

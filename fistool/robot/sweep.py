@@ -9,7 +9,8 @@ from numpy.typing import NDArray
 
 from fistool.errors import ParameterError, RobotModelError
 from fistool.robot.ik import LegIK, reachable_x_range
-from fistool.robot.model import Leg, RobotModel
+from fistool.robot.leg import Leg
+from fistool.robot.model import RobotModel
 
 FloatArray = NDArray[np.float64]
 SINGULAR_RATIO = 0.05  # sigma_min(J) / leg length below which a node is reported singular
