@@ -18,6 +18,7 @@ import math
 from typing import Any
 
 import daqp
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -56,6 +57,50 @@ def friction_pyramid(mu: float, shape: str, mu_cone: float | None = None) -> Flo
     m = mu * math.cos(math.pi / 8)  # face distance of the octagon with vertices on the circle
     rows = [[math.cos(a), math.sin(a), -m] for a in (k * math.pi / 4 for k in range(8))]
     return np.array(rows)
+
+
+@numba.njit(cache=True)
+def _fill_problem(
+    A: FloatArray,
+    C: FloatArray,
+    lo: FloatArray,
+    hi: FloatArray,
+    r: FloatArray,
+    k: float,
+    J_act: FloatArray,
+    torque_factor: FloatArray,
+    lo_b: FloatArray,
+    hi_b: FloatArray,
+    swing_joint: NDArray[np.bool_],
+    tau_lo: FloatArray,
+    tau_hi: FloatArray,
+    gravity: FloatArray,
+    inv_span: FloatArray,
+    n_cone: int,
+) -> None:
+    """The tick's part of the QP, in place: moment rows of ``A`` (``r_i x F_i`` over the
+    moment scale ``k``), torque rows of ``C`` and every row bound. Elementwise operations in
+    the order numpy did them, so the problem is bit for bit the same as before it was compiled."""
+    for i in range(r.shape[0]):
+        x, y, z = r[i, 0], r[i, 1], r[i, 2]
+        c = 3 * i
+        A[3, c], A[3, c + 1], A[3, c + 2] = 0.0, -z * k, y * k
+        A[4, c], A[4, c + 1], A[4, c + 2] = z * k, 0.0, -x * k
+        A[5, c], A[5, c + 1], A[5, c + 2] = -y * k, x * k, 0.0
+    n, nj = J_act.shape
+    for j in range(nj):
+        f = torque_factor[j]
+        for i in range(n):
+            C[n_cone + j, i] = J_act[i, j] * f
+    nb = lo_b.shape[0]
+    lo[:nb] = lo_b
+    hi[:nb] = hi_b
+    for j in range(nj):
+        if swing_joint[j]:  # a swing leg's joints: torque rows left free
+            lo[nb + j], hi[nb + j] = -_FREE, _FREE
+        else:
+            lo[nb + j] = (tau_lo[j] - gravity[j]) * inv_span[j]
+            hi[nb + j] = (tau_hi[j] - gravity[j]) * inv_span[j]
 
 
 def skew(r: FloatArray) -> FloatArray:
@@ -108,7 +153,7 @@ class ForceQP:
         self.C = np.zeros((self.n_cone + nj, n))
         for i in range(n_legs):
             self.C[nc * i : nc * i + nc, 3 * i : 3 * i + 3] = cone
-        self._torque_factor = (-self.mg / self.tau_span)[:, None]
+        self._torque_factor = -self.mg / self.tau_span
         # Wrench rows over m g (forces) and m g L (moments), so both weigh alike; the vertical
         # force weighs 3x, so body height is kept when the moments cannot all be met.
         self.scale = np.array([1, 1, 3, 1 / L, 1 / L, 1 / L]) / self.mg
@@ -129,9 +174,9 @@ class ForceQP:
 
     def _stance_bounds(
         self, stance: tuple[bool, ...]
-    ) -> tuple[FloatArray, FloatArray, NDArray[np.int64] | None]:
-        """Simple bounds on the unknowns, cone-row bounds, and the joints of swing legs (whose
-        torque rows are left free), for one set of stance legs."""
+    ) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+        """Simple bounds on the unknowns, cone-row bounds, and which joints belong to swing
+        legs (their torque rows are left free), for one set of stance legs."""
         b = self._bounds.get(stance)
         if b is None:
             lo = np.full(self.n + self.n_cone, -_FREE)
@@ -146,8 +191,7 @@ class ForceQP:
                 else:  # swing: no force at all
                     lo[3 * i : 3 * i + 3] = 0.0
                     hi[3 * i : 3 * i + 3] = 0.0
-            swing = np.flatnonzero(~joint_stance) + len(lo)
-            b = (lo, hi, swing if len(swing) else None)
+            b = (lo, hi, ~joint_stance)
             self._bounds[stance] = b
         return b
 
@@ -173,29 +217,15 @@ class ForceQP:
             stance: per leg, whether it may push.
         """
         A, C = self.A, self.C
-        # Moment rows: r_i x F_i, the skew matrix of each r_i (Python floats: one numpy call).
-        k = self._moment_scale
-        mx: list[float] = []
-        my: list[float] = []
-        mz: list[float] = []
-        for x, y, z in r.tolist():
-            mx += (0.0, -z * k, y * k)
-            my += (z * k, 0.0, -x * k)
-            mz += (-y * k, x * k, 0.0)
-        A[3:6] = (mx, my, mz)
+        lo_b, hi_b, swing_joint = self._stance_bounds(stance)
+        _fill_problem(
+            A, C, self._lo, self._hi, r, self._moment_scale, J_act, self._torque_factor,
+            lo_b, hi_b, swing_joint, tau_lo, tau_hi, gravity, self._inv_span, self.n_cone,
+        )  # fmt: skip
         b = wrench * self.scale
         H = A.T @ A + self.reg
         g = -(b @ A)
-        C[self.n_cone :] = J_act.T * self._torque_factor
-        lo_b, hi_b, swing_joints = self._stance_bounds(stance)
-        nb = len(lo_b)
         lo, hi = self._lo, self._hi
-        lo[:nb], hi[:nb] = lo_b, hi_b
-        lo[nb:] = (tau_lo - gravity) * self._inv_span
-        hi[nb:] = (tau_hi - gravity) * self._inv_span
-        if swing_joints is not None:
-            lo[swing_joints] = -_FREE
-            hi[swing_joints] = _FREE
         if self.keep_problems:
             self.last_problem = (H, g, C.copy(), lo.copy(), hi.copy())
         x, _, exitflag, info = daqp.solve(H, g, C, hi, lo, self._sense)
