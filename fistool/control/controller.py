@@ -360,26 +360,37 @@ class Controller:
     def bind_terms(self, layout: RecordLayout, prefix: str) -> None:
         """Where :meth:`write_terms` writes in records of ``layout`` (fields under ``prefix``)."""
         c = layout.cols
-        p = f"{prefix}.legs.*"
-        self._c_swing, self._c_mode_time = c(f"{p}.swing"), c(f"{p}.mode_time_s")
-        self._c_steps, self._c_target = c(f"{p}.steps"), c(f"{p}.target")
-        self._c_force = c(f"{p}.force_cmd")
-        self._c_wrench, self._c_surface = c(f"{prefix}.wrench_cmd"), c(f"{prefix}.surface_vel")
-        self._c_qp = c(f"{prefix}.qp_iterations")[0], c(f"{prefix}.qp_solved")[0]
-        self._c_qp_fail = c(f"{prefix}.qp_failures")[0]
+        per_leg_cols = [
+            np.concatenate(
+                [
+                    c(f"{prefix}.legs.{name}.{f}")
+                    for f in ("swing", "mode_time_s", "steps", "target", "force_cmd")
+                ]
+            )
+            for name in self._leg_names
+        ]
+        self._c_legs = np.concatenate(per_leg_cols)
+        self._c_body = np.concatenate(
+            [
+                c(f"{prefix}.{f}")
+                for f in ("wrench_cmd", "surface_vel", "qp_iterations", "qp_solved", "qp_failures")
+            ]
+        )
         self.scheduler.bind_terms(layout, f"{prefix}.legs", f"{prefix}.gait")
 
     def write_terms(self, v: FloatArray) -> None:
         """This tick's internals into record ``v`` (after :meth:`step`, :meth:`bind_terms`)."""
-        legs, t = self.legs, self._t
-        v[self._c_swing] = [st.mode == SWING for st in legs]
-        v[self._c_mode_time] = [t - st.since_s for st in legs]
-        v[self._c_steps] = [st.steps for st in legs]
-        v[self._c_target] = np.concatenate([st.target for st in legs])
-        v[self._c_force] = self._forces.ravel()
-        v[self._c_wrench] = self._wrench
-        v[self._c_surface] = self.surface_vel
-        v[self._c_qp[0]] = self.qp.last_iterations
-        v[self._c_qp[1]] = self.qp.solved
-        v[self._c_qp_fail] = self.qp.failures
+        t = self._t
+        vals: list[float] = []
+        for st, f in zip(self.legs, self._forces.tolist(), strict=True):
+            vals += (st.mode == SWING, t - st.since_s, st.steps, *st.target.tolist(), *f)
+        v[self._c_legs] = vals
+        qp = self.qp
+        v[self._c_body] = [
+            *self._wrench.tolist(),
+            *self.surface_vel.tolist(),
+            qp.last_iterations,
+            qp.solved,
+            qp.failures,
+        ]
         self.scheduler.write_terms(v)

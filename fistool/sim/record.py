@@ -180,16 +180,18 @@ class TickRecorder:
         v[self._qd] = qd
         v[self._tau] = tau
         v[self._contact] = w.contact
-        v[self._force] = np.ravel(w.force)
+        v[self._force] = [x for f in w.force for x in f]
         kin = self.controller.kin
         v[self._foot] = kin.foot_pos.ravel()
-        d = kin.foot_pos - kin.hip_pos
+        # Foot from hip in the heading frame, in Python floats (four legs: cheaper than numpy).
         c, sn = math.cos(yaw), math.sin(yaw)
-        hip = np.empty_like(d)
-        hip[:, 0] = c * d[:, 0] + sn * d[:, 1]  # heading frame
-        hip[:, 1] = -sn * d[:, 0] + c * d[:, 1]
-        hip[:, 2] = d[:, 2]
-        v[self._hip] = hip.ravel()
+        hip: list[float] = []
+        for (fx, fy, fz), (hx, hy, hz) in zip(
+            kin.foot_pos.tolist(), kin.hip_pos.tolist(), strict=True
+        ):
+            dx, dy = fx - hx, fy - hy
+            hip += (c * dx + sn * dy, -sn * dx + c * dy, fz - hz)
+        v[self._hip] = hip
         lab = self._label_of
         v[self._surface] = [lab[s] for s in w.surface]
         v[self._cmd] = (w.cmd.vx_mps, w.cmd.vy_mps, w.cmd.yaw_rate_rps)
