@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import errno
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -85,6 +86,47 @@ class _Bar:
             self.bar.__exit__(None, None, None)
 
 
+class _Stages:
+    """Progress of a computation in stages, on stderr: a bar per stage in a terminal, one line
+    per stage (and per quarter of a long one) when stderr is a pipe or a file, nothing if
+    ``quiet``. Called as ``progress(stage, done, total)``."""
+
+    def __init__(self, quiet: bool = False) -> None:
+        self.quiet = quiet
+        self.tty = sys.stderr.isatty()
+        self.stage: str | None = None
+        self.bar: Any = None
+        self.done = 0
+        self.t0 = time.perf_counter()
+
+    def __call__(self, stage: str, done: int, total: int) -> None:
+        if self.quiet or (stage == self.stage and done == self.done):
+            return
+        if stage != self.stage:
+            self._close()
+            self.stage, self.done, self.t0 = stage, 0, time.perf_counter()
+            if self.tty:
+                self.bar = click.progressbar(length=total, label=stage, file=sys.stderr)
+                self.bar.__enter__()
+        if self.bar is not None:
+            self.bar.update(done - self.done)
+        elif done == total or (total >= 8 and done * 4 // total > self.done * 4 // total):
+            secs = time.perf_counter() - self.t0
+            click.echo(f"{stage}: {done}/{total} ({secs:.1f} s)", err=True)
+        self.done = done
+
+    def _close(self) -> None:
+        if self.bar is not None:
+            self.bar.__exit__(None, None, None)
+            self.bar = None
+
+    def __enter__(self) -> _Stages:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._close()
+
+
 @click.group(cls=_Group)
 @click.version_option(package_name="fistool")
 def main() -> None:
@@ -116,6 +158,7 @@ def robots() -> None:
 @click.option("--feet", default=None, help="Foot frame names, comma separated.")
 @click.option("--override", "override_path", type=PATH, default=None, help="Robot TOML.")
 @click.option("--out", type=PATH, default=None, help="Table file [reports/ROBOT/fis.npz].")
+@click.option("--quiet", is_flag=True, help="No progress.")
 @click.option("--plot", is_flag=True, help="Draw Fig. 2-style figures next to the table file.")
 def precompute(
     robot: str,
@@ -129,24 +172,27 @@ def precompute(
     feet: str | None,
     override_path: str | None,
     out: str | None,
+    quiet: bool,
     plot: bool,
 ) -> None:
     """Precompute FFS/pFIS tables for ROBOT (a bundled name or a URDF path)."""
     from fistool.fis.pipeline import run_precompute
 
-    result = run_precompute(
-        robot,
-        nodes=nodes,
-        hip_height_m=hip_height,
-        mu=mu,
-        friction=not no_friction,
-        dims=int(dims),
-        fz_max_N=fz_max,
-        sweep_limit_frac=sweep_limit,
-        feet=feet,
-        override_path=override_path,
-        out=out,
-    )
+    with _Stages(quiet) as progress:
+        result = run_precompute(
+            robot,
+            nodes=nodes,
+            hip_height_m=hip_height,
+            mu=mu,
+            friction=not no_friction,
+            dims=int(dims),
+            fz_max_N=fz_max,
+            sweep_limit_frac=sweep_limit,
+            feet=feet,
+            override_path=override_path,
+            out=out,
+            progress=progress,
+        )
     click.echo(result.summary)
     click.echo(f"tables: {result.path}  ({result.seconds:.2f} s)")
     if plot:
@@ -270,14 +316,21 @@ def _warn_unfinished(warnings_list: list[str]) -> None:
 @click.option("--start", type=float, default=None, help="Analyse from this simulated time [s].")
 @click.option("--end", type=float, default=None, help="Analyse up to this simulated time [s].")
 @click.option("--no-figures", is_flag=True, help="Tables and summary.json only.")
+@click.option("--quiet", is_flag=True, help="No progress.")
 def analyze_log_cmd(
-    log: str, out: str | None, start: float | None, end: float | None, no_figures: bool
+    log: str,
+    out: str | None,
+    start: float | None,
+    end: float | None,
+    no_figures: bool,
+    quiet: bool,
 ) -> None:
     """Write a report folder for LOG (index.html, report.md, figures, tables, summary.json)."""
     from fistool.analysis.render import text_summary
     from fistool.analysis.report import analyze_log
 
-    an = analyze_log(log, out, start, end, figures=not no_figures)
+    with _Stages(quiet) as progress:
+        an = analyze_log(log, out, start, end, figures=not no_figures, progress=progress)
     _warn_unfinished(an.warnings)
     click.echo(text_summary(an.summary))
     click.echo(f"report     {Path(an.files[-1]).parent / 'index.html'}")

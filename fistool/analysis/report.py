@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import math
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -176,8 +177,14 @@ def analyze(
     return Analysis(summary, events, st, seg_df, frames, caught, thresholds=thresholds)
 
 
-def write_report(an: Analysis, out_dir: str | Path, figures: bool = True) -> list[Path]:
-    """Write the report folder; returns the files written."""
+Progress = Callable[[str, int, int], None]
+
+
+def write_report(
+    an: Analysis, out_dir: str | Path, figures: bool = True, progress: Progress | None = None
+) -> list[Path]:
+    """Write the report folder; returns the files written. ``progress(stage, done, total)``
+    follows the figures."""
     out = Path(out_dir)
     make_folder(out)
     s = an.summary
@@ -202,19 +209,26 @@ def write_report(an: Analysis, out_dir: str | Path, figures: bool = True) -> lis
         labels = {r["index"]: r["gait"] for r in s["segments"]}
         state = an.frames.state
         t_end = float(state.index[-1])
-        made = {
-            "gait_diagram": fig.gait_diagram(an.events, legs, segs, t_end, labels),
-            "phase_portraits": fig.phase_portraits(state, segs, labels)
-            if {"foot.LH.x_hip", "foot.RF.x_hip"} <= set(state.columns)
-            else None,
-            "utility": fig.utility_traces(state, legs, segs, an.thresholds),
-            "cot": fig.cot_by_segment(s["segments"]),
-            "recovery": fig.recovery_plot(state, s["recoveries"], RecoveryParams().band_mps),
+        draw = {
+            "gait_diagram": lambda: fig.gait_diagram(an.events, legs, segs, t_end, labels),
+            "phase_portraits": lambda: (
+                fig.phase_portraits(state, segs, labels)
+                if {"foot.LH.x_hip", "foot.RF.x_hip"} <= set(state.columns)
+                else None
+            ),
+            "utility": lambda: fig.utility_traces(state, legs, segs, an.thresholds),
+            "cot": lambda: fig.cot_by_segment(s["segments"]),
+            "recovery": lambda: fig.recovery_plot(
+                state, s["recoveries"], RecoveryParams().band_mps
+            ),
         }
-        for name, f in made.items():
+        for k, (name, make) in enumerate(draw.items()):
+            f = make()
             if f is not None:
                 figs[name] = fig.save(f, out, name)
                 files += figs[name]
+            if progress is not None:
+                progress("figures", k + 1, len(draw))
     for name, df in (("contacts", an.events), ("strides", an.strides), ("segments", an.segments)):
         csv = out / f"{name}.csv"
         with atomic_path(csv) as tmp:
@@ -246,14 +260,20 @@ def analyze_log(
     start_s: float | None = None,
     end_s: float | None = None,
     figures: bool = True,
+    progress: Progress | None = None,
 ) -> Analysis:
-    """Analyse a log and write its report folder (default ``reports/<log stem>/``)."""
+    """Analyse a log and write its report folder (default ``reports/<log stem>/``);
+    ``progress(stage, done, total)`` follows reading, metrics and figures."""
     for name, v in (("--start", start_s), ("--end", end_s)):
         if v is not None and not (math.isfinite(v) and v >= 0):
             raise ParameterError(name, v, "a simulated time >= 0, in s")
     if start_s is not None and end_s is not None and end_s <= start_s:
         raise LogFormatError(str(path), f"--end ({end_s}) must be after --start ({start_s})")
+    if progress is not None:
+        progress("reading the log and computing metrics", 0, 1)
     an = analyze(path, start_s, end_s)
+    if progress is not None:
+        progress("reading the log and computing metrics", 1, 1)
     out = Path(out_dir) if out_dir is not None else Path("reports") / Path(path).stem
-    write_report(an, out, figures)
+    write_report(an, out, figures, progress)
     return an

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from fistool.fis.io import check_writable, save_tables
 from fistool.fis.summary import format_summary
-from fistool.fis.tables import MAX_MIXED_3D, FISParams, FISTables, precompute
+from fistool.fis.tables import MAX_MIXED_3D, FISParams, FISTables, Progress, precompute
 from fistool.fis.threshold import format_band, marginal_utility_band, partner_set
 from fistool.robot import load_override, load_robot
 from fistool.robot.model import split_feet
@@ -34,10 +34,12 @@ def run_precompute(
     feet: str | None = None,
     override_path: str | None = None,
     out: str | Path | None = None,
+    progress: Progress | None = None,
 ) -> PrecomputeResult:
     """Load ``robot`` (name or URDF path), precompute its tables and write them to ``out``.
 
     Parameters are checked before any work; the output path is checked before the computation.
+    ``progress(stage, done, total)`` follows the computation (see :func:`precompute`).
     """
     params = FISParams(
         n_nodes=nodes,
@@ -52,7 +54,7 @@ def run_precompute(
     foot_list = split_feet(feet, "--feet") if feet else None
     model = load_robot(robot, feet=foot_list, override=override, hip_height_m=hip_height_m)
     path = check_writable(Path(out) if out else Path("reports") / model.name / "fis.npz")
-    tables = precompute(model, params)
+    tables = precompute(model, params, progress)
     written = save_tables(tables, path)
     summary = format_summary(tables)
     if len(model.legs) > 2:

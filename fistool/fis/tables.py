@@ -19,6 +19,7 @@ Everything the controller asks per tick reduces to look-ups in these tables:
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
@@ -207,41 +208,48 @@ def _pack(sets: list[list[FloatArray]], dims: int) -> tuple[FloatArray, NDArray[
     return out, count
 
 
-def precompute(robot: RobotModel, params: FISParams | None = None) -> FISTables:
+Progress = Callable[[str, int, int], None]
+
+
+def precompute(
+    robot: RobotModel, params: FISParams | None = None, progress: Progress | None = None
+) -> FISTables:
     """Build the FIS tables of a robot: sweeps, node FFSs, pFIS volumes, mixed areas, supports.
 
     Args:
         robot: a loaded robot (:func:`fistool.load_robot`).
         params: precomputation parameters (defaults: 50 nodes, 2D, the robot's hip height and mu).
+        progress: called as ``progress(stage, done, total)`` as each stage advances (per leg,
+            per leg and direction, per row of mixed volumes).
 
     Returns:
         The tables; ``meta["seconds"]`` holds the wall time.
     """
     t0 = time.perf_counter()
+    say: Progress = progress or (lambda stage, done, total: None)
     p = (params or FISParams()).resolved(robot)
     assert p.hip_height_m is not None and p.fz_max_N is not None
     mu = p.mu if p.friction else None
-    sweeps: list[LegSweep] = [
-        leg_sweep(
-            robot,
-            leg,
-            p.n_nodes,
-            p.hip_height_m,
-            None if p.sweep_limit_frac is None else p.sweep_limit_frac * p.hip_height_m,
+    L, N = len(robot.legs), p.n_nodes
+    sweeps: list[LegSweep] = []
+    ffs = []
+    for k, leg in enumerate(robot.legs):
+        limit = None if p.sweep_limit_frac is None else p.sweep_limit_frac * p.hip_height_m
+        sw = leg_sweep(robot, leg, p.n_nodes, p.hip_height_m, limit)
+        sweeps.append(sw)
+        ffs.append(
+            feasible_force_sets(
+                sw.jacobian, leg.torque_lower, leg.torque_upper, mu, p.fz_max_N, p.dims
+            )
         )
-        for leg in robot.legs
-    ]
-    ffs = [
-        feasible_force_sets(s.jacobian, leg.torque_lower, leg.torque_upper, mu, p.fz_max_N, p.dims)
-        for s, leg in zip(sweeps, robot.legs, strict=True)
-    ]
-    L, N = len(sweeps), p.n_nodes
+        say("leg sweeps and feasible force sets", k + 1, L)
     vol = np.zeros((3, 2, L, N))  # total, positive, negative
     for l in range(L):
         for d in (0, 1):
             for i, P in enumerate(cumulative_pfis(ffs[l], d)):
                 total, pos = volume(P), volume(positive_part(P))
                 vol[:, d, l, i] = total, pos, total - pos  # Fx = 0 splits the set in two
+            say("pFIS volumes (legs x directions)", 2 * l + d + 1, 2 * L)
     if p.dims == 2:
         flat = [P for row in ffs for P in row]
         mixed = mixed_area_matrix(flat)
@@ -252,7 +260,12 @@ def precompute(robot: RobotModel, params: FISParams | None = None) -> FISTables:
         sup = np.array([[support(P, normals) for P in row] for row in ffs])
     else:
         flat = [P for row in ffs for P in row]
-        mixed = mixed_volume_tensor(flat) if L * N <= MAX_MIXED_3D else np.zeros((0, 0, 0))
+        if L * N <= MAX_MIXED_3D:
+            mixed = mixed_volume_tensor(
+                flat, progress=lambda done, total: say("mixed volumes", done, total)
+            )
+        else:
+            mixed = np.zeros((0, 0, 0))
         normals, sup = np.zeros((0, 3)), np.zeros((L, N, 0))
     verts, count = _pack(ffs, p.dims)
     return FISTables(

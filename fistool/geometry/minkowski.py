@@ -9,7 +9,7 @@ instead of recomputing sums every tick.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -132,7 +132,9 @@ def _facet_measure(P: FloatArray) -> tuple[FloatArray, FloatArray]:
     return np.array([n, -n]), np.array([a, a])
 
 
-def mixed_volume_tensor(polytopes: Sequence[FloatArray]) -> FloatArray:
+def mixed_volume_tensor(
+    polytopes: Sequence[FloatArray], progress: Callable[[int, int], None] | None = None
+) -> FloatArray:
     """Mixed volumes ``V(P_a, P_b, P_c)`` of every triple of 3D convex polytopes.
 
     ``V(A, K, K) = 1/3 sum_f h_A(n_f) area(f)`` over the facets f of K (``V(K, K, K)`` is K's
@@ -141,6 +143,7 @@ def mixed_volume_tensor(polytopes: Sequence[FloatArray]) -> FloatArray:
 
     Args:
         polytopes: n non-empty convex polytopes, each ``(N_k, 3)`` vertices.
+        progress: called as ``progress(pairs done, pairs)`` after each row of pair hulls.
 
     Returns:
         ``(n, n, n)`` tensor, symmetric in its three indices, in the cubed unit of the vertices.
@@ -170,6 +173,9 @@ def mixed_volume_tensor(polytopes: Sequence[FloatArray]) -> FloatArray:
             m = 0.5 * (w(S) - self_w[:, b] - self_w[:, c])
             M[:, b, c] = m
             M[:, c, b] = m
+        if progress is not None:
+            done = b * n - b * (b + 1) // 2 + (n - b - 1)  # pairs (b', c > b') for b' <= b
+            progress(done, n * (n - 1) // 2)
     # Exact mixed volumes are fully symmetric; averaging the index orders spreads rounding evenly.
     return (
         M

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -201,9 +202,10 @@ def test_ctrl_c_during_precompute_keeps_the_previous_table_file(tmp_path):
     time.sleep(3.0)  # inside the 3D sets (a few seconds of work)
     os.killpg(p.pid, signal.SIGINT)
     _, stderr = p.communicate(timeout=60)
-    assert p.returncode == 130 and stderr.strip().splitlines() == [
-        "error: interrupted; files being written were not left half-written"
-    ]
+    *progress, last = stderr.strip().splitlines()
+    assert p.returncode == 130
+    assert last == "error: interrupted; files being written were not left half-written"
+    assert all(re.search(r": \d+/\d+ \(\d+\.\d s\)$", line) for line in progress), progress
     assert out.read_bytes() == b"previous tables"
     assert [f.name for f in tmp_path.iterdir()] == ["t.npz"]  # no temporary left behind
 

@@ -35,6 +35,33 @@ def test_precompute_writes_tables_summary_and_plots(tmp_path: Path) -> None:
     assert (out.parent / "utility_ratios.png").stat().st_size > 1000
 
 
+def test_precompute_and_analyze_say_their_progress_on_stderr_unless_quiet(tmp_path: Path) -> None:
+    # CliRunner's stderr is no terminal: plain lines, a line per stage and its quarters.
+    out = tmp_path / "t.npz"
+    code, text, err = run("precompute", "go1", "--nodes", "6", "--dims", "3", "--out", str(out))
+    assert code == 0, err
+    lines = err.splitlines()
+    assert "leg sweeps and feasible force sets: 4/4" in lines[0]
+    assert [l.rsplit(" (", 1)[0] for l in lines if l.startswith("pFIS")] == [
+        f"pFIS volumes (legs x directions): {k}/8" for k in (2, 4, 6, 8)
+    ]
+    assert lines[-1].startswith("mixed volumes: 276/276")  # 24 polytopes: 276 pairs, once
+    assert "\x1b" not in err and "#" not in err  # no bar drawn into a pipe
+    code, text, err = run("precompute", "go1", "--nodes", "6", "--quiet", "--out", str(out))
+    assert code == 0 and err == ""
+    log = tmp_path / "s.mcap"
+    assert (
+        run("run", "scenario", "stand", "--set", "duration_s=0.5", "--quiet", "--out", str(log))[0]
+        == 0
+    )
+    code, _, err = run("analyze", "log", str(log), "--out", str(tmp_path / "r"))
+    assert code == 0, err
+    assert [l.rsplit(" (", 1)[0] for l in err.splitlines()] == [
+        "reading the log and computing metrics: 1/1",
+        "figures: 5/5",
+    ]
+
+
 def test_precompute_custom_urdf_3d(tmp_path: Path) -> None:
     urdf = tmp_path / "quad.urdf"
     urdf.write_text(make_urdf(QUAD, abduction=True))
