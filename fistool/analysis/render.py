@@ -8,7 +8,7 @@ from __future__ import annotations
 import base64
 import html
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 
 def fmt(v: Any, nd: int = 3) -> str:
@@ -120,9 +120,32 @@ def recovery_table(s: dict[str, Any]) -> list[list[str]]:
     return rows
 
 
-def md_table(rows: list[list[str]]) -> str:
-    out = ["| " + " | ".join(rows[0]) + " |", "|" + "---|" * len(rows[0])]
-    out += ["| " + " | ".join(r) + " |" for r in rows[1:]]
+class Link(NamedTuple):
+    """A table cell that links to ``href`` (a path relative to the page)."""
+
+    text: str
+    href: str
+
+    def __str__(self) -> str:
+        return self.text
+
+
+Cell = str | Link
+
+
+def _md_cell(c: Cell) -> str:
+    return f"[{c.text}]({c.href})" if isinstance(c, Link) else c
+
+
+def _html_cell(c: Cell) -> str:
+    if isinstance(c, Link):
+        return f"<a href='{html.escape(c.href, quote=True)}'>{html.escape(c.text)}</a>"
+    return html.escape(c)
+
+
+def md_table(rows: list[list[Cell]]) -> str:
+    out = ["| " + " | ".join(map(_md_cell, rows[0])) + " |", "|" + "---|" * len(rows[0])]
+    out += ["| " + " | ".join(map(_md_cell, r)) + " |" for r in rows[1:]]
     return "\n".join(out)
 
 
@@ -153,12 +176,12 @@ def markdown(s: dict[str, Any], figs: dict[str, list[Path]]) -> str:
     return "\n".join(parts)
 
 
-def html_table(rows: list[list[str]], classes: dict[int, str] | None = None) -> str:
-    h = "".join(f"<th>{html.escape(c)}</th>" for c in rows[0])
+def html_table(rows: list[list[Cell]], classes: dict[int, str] | None = None) -> str:
+    h = "".join(f"<th>{_html_cell(c)}</th>" for c in rows[0])
     body = ""
     for i, r in enumerate(rows[1:]):
         cls = f' class="{classes[i]}"' if classes and i in classes else ""
-        body += f"<tr{cls}>" + "".join(f"<td>{html.escape(c)}</td>" for c in r) + "</tr>"
+        body += f"<tr{cls}>" + "".join(f"<td>{_html_cell(c)}</td>" for c in r) + "</tr>"
     return f"<table><tr>{h}</tr>{body}</table>"
 
 

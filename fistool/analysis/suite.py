@@ -417,15 +417,20 @@ def _record(path: Path, key: str, res: dict[str, Any]) -> None:
 
 
 def write_suite_report(res: SuiteResult) -> None:
-    from fistool.analysis.render import CSS, html_table, md_table
+    from fistool.analysis.render import CSS, Cell, Link, html_table, md_table
 
     out = res.out_dir
     n_fail = sum(not r["pass"] for r in res.rows)
     head = ["run", "expectation", "found", "result"]
-    table = [head] + [[r["run"], r["expect"], r["found"], _verdict(r)] for r in res.rows]
-    runs = [["run", "scenario", "robot", "controller", "fell", "steps", "wall [s]", "report"]]
+    table: list[list[Cell]] = [head] + [
+        [r["run"], r["expect"], r["found"], _verdict(r)] for r in res.rows
+    ]
+    runs: list[list[Cell]] = [
+        ["run", "scenario", "robot", "controller", "fell", "steps", "wall [s]", "report"]
+    ]
     for rr in res.runs:
         s = rr["summary"] or {}
+        page = f"runs/{rr['name']}/index.html"
         runs.append(
             [
                 rr["name"],
@@ -435,7 +440,7 @@ def write_suite_report(res: SuiteResult) -> None:
                 str(s.get("fell", "-")),
                 str(sum((s.get("steps") or {}).values())) if s else "-",
                 f"{rr['wall_s']:.1f}" + (" (reused)" if rr.get("cached") else ""),
-                f"runs/{rr['name']}/index.html",
+                Link("report", page) if (out / page).exists() else "-",
             ]
         )
     from fistool.analysis.sweep import (
