@@ -80,33 +80,50 @@ def gait_diagram(
 
 
 def phase_portraits(state: pd.DataFrame, segments: list[Segment], labels: dict[int, str]) -> Any:
-    """Fore foot x against the diagonal hind foot x, relative to the hips, per segment (Fig. 5)."""
+    """Fore foot x against its diagonal hind foot's, relative to the hips, per segment (Fig. 5).
+
+    One row per diagonal pair (LF-RH, RF-LH), one column per segment (four to a row of
+    panels), all at one scale: a pair in phase traces a line, one out of phase a loop."""
     segs = [s for s in segments if s.end_s - s.settled_s > 0.5] or segments
-    n = len(segs)
-    fig, axes = plt.subplots(1, n, figsize=(3.2 * n + 0.5, 3.4), squeeze=False)
-    for ax, s in zip(axes[0], segs, strict=True):
+    pairs = (("LF", "RH"), ("RF", "LH"))
+    per_row = min(len(segs), 4)
+    blocks = -(-len(segs) // per_row)
+    fig, axes = plt.subplots(
+        2 * blocks, per_row, figsize=(2.9 * per_row + 0.6, 2.9 * 2 * blocks), squeeze=False
+    )
+    lo, hi = np.inf, -np.inf
+    for s in segs:
         sel = state[(state.index >= s.settled_s) & (state.index <= s.end_s)]
-        ax.plot(
-            sel["foot.LH.x_hip"],
-            sel["foot.RF.x_hip"],
-            lw=0.8,
-            color=LEG_COLORS["RF"],
-            label="RF vs LH",
-        )
-        ax.plot(
-            sel["foot.RH.x_hip"],
-            sel["foot.LF.x_hip"],
-            lw=0.8,
-            color=LEG_COLORS["LF"],
-            label="LF vs RH",
-        )
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.set_title(
-            f"seg {s.index}: {labels.get(s.index, '')}\n{s.walking_speed_mps:.2f} m/s", fontsize=9
-        )
-        ax.set_xlabel("hind foot x - hip [m]")
-    axes[0][0].set_ylabel("fore foot x - hip [m]")
-    axes[0][0].legend(fontsize=7, loc="best")
+        for fore, hind in pairs:
+            for leg in (fore, hind):
+                x = sel[f"foot.{leg}.x_hip"].to_numpy(dtype=float)
+                if len(x):
+                    lo, hi = min(lo, np.nanmin(x)), max(hi, np.nanmax(x))
+    pad = 0.05 * (hi - lo) if np.isfinite(hi - lo) and hi > lo else 0.01
+    for k, s in enumerate(segs):
+        sel = state[(state.index >= s.settled_s) & (state.index <= s.end_s)]
+        block, col = divmod(k, per_row)
+        for p, (fore, hind) in enumerate(pairs):
+            ax = axes[2 * block + p][col]
+            ax.plot(
+                sel[f"foot.{hind}.x_hip"], sel[f"foot.{fore}.x_hip"], lw=0.7, color=LEG_COLORS[fore]
+            )
+            if np.isfinite(lo):
+                ax.set_xlim(lo - pad, hi + pad)
+                ax.set_ylim(lo - pad, hi + pad)
+            ax.set_aspect("equal")
+            ax.set_title(
+                f"seg {s.index}: {labels.get(s.index, '')}, {s.walking_speed_mps:.2f} m/s\n"
+                f"{fore} vs {hind}",
+                fontsize=8,
+            )
+            ax.tick_params(labelsize=7)
+            ax.set_xlabel(f"{hind} x - hip [m]", fontsize=8)
+            ax.set_ylabel(f"{fore} x - hip [m]", fontsize=8)
+    for k in range(len(segs), blocks * per_row):  # empty panels of the last row of blocks
+        block, col = divmod(k, per_row)
+        axes[2 * block][col].set_visible(False)
+        axes[2 * block + 1][col].set_visible(False)
     fig.tight_layout()
     return fig
 
@@ -155,25 +172,38 @@ def utility_traces(
 
 
 def cot_by_segment(rows: list[dict[str, Any]]) -> Any | None:
-    """Cost of transport per segment against speed, labelled with the segment's gait (Fig. 7)."""
+    """Cost of transport per segment over time, each named by its gait, above the speed asked
+    over the surface (Fig. 7): a bar per segment over its measured span."""
     pts = [r for r in rows if r.get("cot", {}).get("abs") is not None]
     if not pts:
         return None
-    fig, ax = plt.subplots(figsize=(6, 4))
-    v = [r["speed_mps"] for r in pts]
-    ax.plot(v, [r["cot"]["abs"] for r in pts], "o", label="|work| (CoT abs)")
-    ax.plot(v, [r["cot"]["positive"] for r in pts], "s", mfc="none", label="positive work")
-    for r in pts:
-        ax.annotate(
-            f"{r['index']}: {r['gait']}",
-            (r["speed_mps"], r["cot"]["abs"]),
-            fontsize=7,
-            xytext=(4, 4),
-            textcoords="offset points",
+    fig, (ax, axv) = plt.subplots(
+        2, 1, figsize=(9, 4.8), sharex=True, gridspec_kw={"height_ratios": [3, 1]}
+    )
+    for n, r in enumerate(pts):
+        a, b = r["settled_s"], r["end_s"]
+        ax.hlines(r["cot"]["abs"], a, b, color="C0", lw=3, label="|work|" if n == 0 else None)
+        ax.hlines(
+            r["cot"]["positive"], a, b, color="C1", lw=3, label="positive work" if n == 0 else None
         )
-    ax.set_xlabel("speed over the surface [m/s]")
-    ax.set_ylabel("mechanical cost of transport [-]")
-    ax.legend(fontsize=8)
+        ax.annotate(
+            f"{chr(65 + n) if n < 26 else n}: {r['gait']}\n{r['speed_mps']:.2f} m/s",
+            ((a + b) / 2, r["cot"]["abs"]),
+            xytext=(0, 5),
+            textcoords="offset points",
+            ha="center",
+            va="bottom",
+            fontsize=7,
+        )
+    top = max(r["cot"]["abs"] for r in pts)
+    ax.set_ylim(0, top * 1.3)
+    ax.set_ylabel("mechanical CoT [-]")
+    ax.legend(fontsize=8, loc="lower right")
+    t = [x for r in rows for x in (r["start_s"], r["end_s"])]
+    v = [r["walking_speed_mps"] for r in rows for _ in (0, 1)]
+    axv.plot(t, v, color="k", lw=1)
+    axv.set_ylabel("asked [m/s]", fontsize=8)
+    axv.set_xlabel("time [s]")
     fig.tight_layout()
     return fig
 

@@ -197,8 +197,9 @@ FIGURES = {
     ),
     "phase_portraits": (
         "Phase portraits",
-        "Each fore foot's x against its diagonal hind foot's, relative to their hips, per "
-        "segment (as Fig. 5): a diagonal pair in phase traces a line, out of phase a loop.",
+        "Each fore foot's x against its diagonal hind foot's, relative to their hips: a row per "
+        "diagonal pair, a column per segment, one scale throughout (as Fig. 5). A pair in phase "
+        "traces a line, out of phase a loop.",
     ),
     "utility": (
         "Leg utility",
@@ -207,8 +208,9 @@ FIGURES = {
     ),
     "cot": (
         "Cost of transport",
-        "Cost of transport per command segment against its measured speed, labelled with the "
-        "segment's gait (as Fig. 7): |work| and positive work over m g distance.",
+        "Cost of transport of each command segment over its measured span (after the 1 s "
+        "settling), lettered A, B, ... and named by its gait and measured speed, above the "
+        "speed asked over the surface (as Fig. 7): |work| and positive work over m g distance.",
     ),
     "recovery": (
         "Recovery",
