@@ -185,7 +185,7 @@ def html_table(rows: list[list[Cell]], classes: dict[int, str] | None = None) ->
     return f"<table><tr>{h}</tr>{body}</table>"
 
 
-CSS = "body{font-family:sans-serif;max-width:1200px;margin:2em auto;color:#222}table{border-collapse:collapse;font-size:13px;margin:1em 0}td,th{border:1px solid #ccc;padding:3px 6px}th{background:#f4f4f4}pre{background:#f8f8f8;padding:1em}.pass{background:#e6f4e6}.fail{background:#fbe3e3}img{max-width:100%}"
+CSS = "body{font-family:sans-serif;max-width:1200px;margin:2em auto;color:#222}table{border-collapse:collapse;font-size:13px;margin:1em 0}td,th{border:1px solid #ccc;padding:3px 6px}th{background:#f4f4f4}pre{background:#f8f8f8;padding:1em;white-space:pre-wrap;overflow-wrap:anywhere}.pass{background:#e6f4e6}.fail{background:#fbe3e3}img{max-width:100%}"
 
 
 # Each report figure's title and caption, by file stem.
