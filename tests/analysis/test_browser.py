@@ -78,7 +78,7 @@ def reports(tmp_path_factory) -> dict[str, Path]:
 @pytest.mark.parametrize("kind", ["run", "comparison", "suite", "suite run"])
 def test_a_report_renders_with_no_error_every_image_and_link_whole(browser, reports, kind):
     page_path = reports[kind]
-    page = browser.new_page()
+    page = browser.new_page(viewport={"width": 1280, "height": 900})
     errors: list[str] = []
     page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
     page.on("pageerror", lambda e: errors.append(str(e)))
@@ -101,4 +101,7 @@ def test_a_report_renders_with_no_error_every_image_and_link_whole(browser, repo
     if kind == "suite":
         assert len(hrefs) == 2  # each run's report
     assert page.title()
+    # Nothing runs off the page sideways (a long note once did) at a laptop's width.
+    width = page.evaluate("[document.documentElement.scrollWidth, window.innerWidth]")
+    assert width[0] <= width[1], f"{kind}: {width[0]} px wide in a {width[1]} px window"
     page.close()
