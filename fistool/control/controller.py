@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -77,6 +78,74 @@ def make_scheduler(robot: RobotModel, p: ControllerParams) -> tuple[GaitSchedule
         p.kind, offs, names, p.swing_time_s, st, p.start_delay_s, p.raibert_gain, max_step
     )
     return sched, st
+
+
+@numba.njit(cache=True)
+def _body_accelerations(
+    ex: float,
+    ey: float,
+    ref_yaw: float,
+    pos: FloatArray,
+    vel: FloatArray,
+    omega: FloatArray,
+    v_cmd: FloatArray,
+    yaw_rate_cmd: float,
+    R: FloatArray,
+    foot_pos: FloatArray,
+    stance: NDArray[np.bool_],
+    dt: float,
+    base_height: float,
+    kp_xy: float,
+    kd_xy: float,
+    lateral: bool,
+    kp_lat: float,
+    kd_lat: float,
+    kp_h: float,
+    kd_h: float,
+    kp_att: float,
+    kd_att: float,
+    mass: float,
+    wrench: FloatArray,
+    alpha: FloatArray,
+) -> float:
+    """The body's PD accelerations from the position error ``(ex, ey)`` (m, world):
+    ``wrench[:3]`` the force (N), ``alpha`` the angular acceleration asked (rad/s^2, world;
+    times the inertia outside, with numpy's product). Returns the new yaw reference. Every
+    operation is the one the Python version did, in its order (bit-equal logs)."""
+    vcx, vcy = v_cmd[0], v_cmd[1]
+    pz = pos[2]
+    vx, vy, vz = vel[0], vel[1], vel[2]
+    ref_yaw += yaw_rate_cmd * dt
+    k = 0
+    zsum = 0.0
+    for i in range(stance.shape[0]):
+        if stance[i]:
+            zsum += foot_pos[i, 2]
+            k += 1
+    ground = zsum / k if k else pz - base_height
+    evx, evy = vcx - vx, vcy - vy
+    if not lateral:
+        ax = kp_xy * ex + kd_xy * evx
+        ay = kp_xy * ey + kd_xy * evy
+    else:  # fore-aft and lateral gains differ: apply them in the heading frame
+        ch, sh = math.cos(ref_yaw), math.sin(ref_yaw)
+        a_f = kp_xy * (ch * ex + sh * ey) + kd_xy * (ch * evx + sh * evy)
+        a_l = kp_lat * (-sh * ex + ch * ey) + kd_lat * (-sh * evx + ch * evy)
+        ax, ay = ch * a_f - sh * a_l, sh * a_f + ch * a_l
+    az = kp_h * (ground + base_height - pz) - kd_h * vz
+    # Attitude error: rotation vector (small-angle) of R_des R^T, R_des the yaw reference;
+    # the skew part of E = R_des R^T written out (R_des's last row is [0, 0, 1]).
+    c, sn = math.cos(ref_yaw), math.sin(ref_yaw)
+    e0 = 0.5 * (R[1, 2] - (sn * R[2, 0] + c * R[2, 1]))
+    e1 = 0.5 * ((c * R[2, 0] - sn * R[2, 1]) - R[0, 2])
+    e2 = 0.5 * ((sn * R[0, 0] + c * R[0, 1]) - (c * R[1, 0] - sn * R[1, 1]))
+    alpha[0] = kp_att * e0 - kd_att * omega[0]
+    alpha[1] = kp_att * e1 - kd_att * omega[1]
+    alpha[2] = kp_att * e2 + kd_att * (yaw_rate_cmd - omega[2])
+    wrench[0] = mass * ax
+    wrench[1] = mass * ay
+    wrench[2] = mass * (az + GRAVITY)
+    return ref_yaw
 
 
 def term_fields(
@@ -298,10 +367,14 @@ class Controller:
         g = self.p.balance
         kin = self.kin
         assert self._ref_xy is not None
+        lateral = g.kp_lateral is not None or g.kd_lateral is not None
+        kpl = g.kp_xy if g.kp_lateral is None else g.kp_lateral
+        kdl = g.kd_xy if g.kd_lateral is None else g.kd_lateral
+        # The position reference, clipped to the error limit, in Python: its norm is libm's
+        # pow(x, 0.5), which compiled code turns into sqrt (different in the last bit).
         dt = self.dt
         vcx, vcy, _ = v_cmd.tolist()
-        px, py, pz = s.base_pos.tolist()
-        vx, vy, vz = s.base_lin_vel.tolist()
+        px, py, _ = s.base_pos.tolist()
         rx, ry = self._ref_xy.tolist()
         rx, ry = rx + vcx * dt, ry + vcy * dt
         ex, ey = rx - px, ry - py
@@ -311,45 +384,15 @@ class Controller:
             ex, ey = ex * f, ey * f
             rx, ry = px + ex, py + ey
         self._ref_xy[:] = (rx, ry)
-        self._ref_yaw += cmd.yaw_rate_rps * dt
-        if any(stance):
-            zs = [p[2] for p, st in zip(kin.foot_pos.tolist(), stance, strict=True) if st]
-            ground = sum(zs) / len(zs)
-        else:
-            ground = pz - self.base_height
-        evx, evy = vcx - vx, vcy - vy
-        if g.kp_lateral is None and g.kd_lateral is None:
-            ax = g.kp_xy * ex + g.kd_xy * evx
-            ay = g.kp_xy * ey + g.kd_xy * evy
-        else:  # fore-aft and lateral gains differ: apply them in the heading frame
-            kpl = g.kp_xy if g.kp_lateral is None else g.kp_lateral
-            kdl = g.kd_xy if g.kd_lateral is None else g.kd_lateral
-            ch, sh = math.cos(self._ref_yaw), math.sin(self._ref_yaw)
-            a_f = g.kp_xy * (ch * ex + sh * ey) + g.kd_xy * (ch * evx + sh * evy)
-            a_l = kpl * (-sh * ex + ch * ey) + kdl * (-sh * evx + ch * evy)
-            ax, ay = ch * a_f - sh * a_l, sh * a_f + ch * a_l
-        az = g.kp_height * (ground + self.base_height - pz) - g.kd_height * vz
-        # Attitude error: rotation vector (small-angle) of R_des R^T, R_des the yaw reference.
-        c, sn = math.cos(self._ref_yaw), math.sin(self._ref_yaw)
-        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = kin.R_list
-        # Skew part of E = R_des R^T, written out (R_des's last row is [0, 0, 1]).
-        e = [
-            0.5 * (r12 - (sn * r20 + c * r21)),
-            0.5 * ((c * r20 - sn * r21) - r02),
-            0.5 * ((sn * r00 + c * r01) - (c * r10 - sn * r11)),
-        ]
-        wx, wy, wz = s.base_ang_vel.tolist()
-        alpha = np.array(
-            [
-                g.kp_att * e[0] - g.kd_att * wx,
-                g.kp_att * e[1] - g.kd_att * wy,
-                g.kp_att * e[2] + g.kd_att * (cmd.yaw_rate_rps - wz),
-            ]
-        )
-        I_world = kin.R @ self.Ig @ kin.R.T
-        m = self.robot.mass_kg
+        alpha = np.empty(3)
         wrench = np.empty(6)
-        wrench[:3] = (m * ax, m * ay, m * (az + GRAVITY))
+        self._ref_yaw = _body_accelerations(
+            ex, ey, self._ref_yaw, s.base_pos, s.base_lin_vel, s.base_ang_vel, v_cmd,
+            cmd.yaw_rate_rps, kin.R, kin.foot_pos, np.array(stance), dt, self.base_height,
+            g.kp_xy, g.kd_xy, lateral, kpl, kdl, g.kp_height, g.kd_height,
+            g.kp_att, g.kd_att, self.robot.mass_kg, wrench, alpha,
+        )  # fmt: skip
+        I_world = kin.R @ self.Ig @ kin.R.T
         wrench[3:] = I_world @ alpha
         return wrench
 

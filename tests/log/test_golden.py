@@ -4,9 +4,10 @@ A speed-up must not change what a run does: the same scenario and seed log the s
 hashes in ``golden_payloads.json`` change only in a commit that says why (a behaviour change
 meant as one); regenerate them with ``python tests/log/test_golden.py``.
 
-Two runs, one per controller family, each 0.6 simulated s (300 ticks): the baseline trot on
-go1 (balance QP, Raibert steps, MuJoCo contacts) and the utility controller with 3D volumes
-on go1 (FIS tables, compiled onset kernels), with sensor noise so the seeded RNG is in the path.
+Three runs of 0.6 simulated s (300 ticks): the baseline trot on go1 (balance QP, Raibert
+steps, MuJoCo contacts) and the utility controller with 3D volumes on go1 (FIS tables,
+compiled onset kernels), with sensor noise so the seeded RNG is in the path; and a sideways
+push with lateral balance gains, whose position error is clipped (the leash's branches).
 Every ``/state`` and ``/tf`` message is hashed with its log time, in order.
 """
 
@@ -26,6 +27,17 @@ RUNS = {
     "ramp-go1-utility-3d": (
         "speed-ramp-mu60",
         ["duration_s=0.6", "sensor_noise.joint_pos_rad=0.0001"],
+    ),
+    # A sideways push that drives the position error past its clip, with lateral gains of
+    # their own: the balance branches the two runs above never take.
+    "push-go1-baseline-lateral": (
+        "trot",
+        [
+            "duration_s=0.6",
+            "pushes=[{t_s=0.1, duration_s=0.1, impulse_Ns_per_kg=1.0, direction_deg=90}]",
+            "controller.balance.kp_lateral=20.0",
+            "controller.balance.kd_lateral=12.0",
+        ],
     ),
 }
 
