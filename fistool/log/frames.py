@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from fistool.errors import DamagedLogWarning, UnfinishedLogWarning
+from fistool.errors import DamagedLogWarning, LogFormatError, UnfinishedLogWarning
 from fistool.log.encoding import decode_payloads
 from fistool.log.reader import DamagedSpan, LogData, no_gc, read_log
 from fistool.records import RecordLayout
@@ -176,7 +176,18 @@ def load_frames(
             msgs = [(t, m) for t, m in msgs if lo <= t <= hi]
         with no_gc():
             if topic in data.layouts:
-                frames[topic] = layout_frame(data.layouts[topic], msgs)
+                try:
+                    frames[topic] = layout_frame(data.layouts[topic], msgs)
+                except ValueError as err:
+                    raise LogFormatError(
+                        str(path), f"its {topic} messages do not match their layout ({err})"
+                    ) from err
+            elif msgs and isinstance(msgs[0][1], bytes):
+                warnings.warn(
+                    f"{path}: channel {topic} is binary with no record layout; left out",
+                    DamagedLogWarning,
+                    stacklevel=2,
+                )
             else:
                 frames[topic] = to_frame(msgs)
     return LogFrames(

@@ -123,3 +123,27 @@ def test_every_decoded_record_validates_against_the_generated_schema(split_log):
         validator.validate(rec)
         surfaces |= {rec["foot"][leg]["surface"] for leg in rec["foot"]}
     assert {"ground"} < surfaces or len(surfaces) > 1  # boards or belts under the feet
+
+
+def test_a_log_whose_messages_do_not_fit_their_layout_is_one_clear_error(tmp_path):
+    from mcap.writer import Writer
+
+    from fistool.errors import LogFormatError
+    from fistool.log.frames import load_frames
+    from fistool.log.schema import LAYOUT_KEY, PROFILE
+
+    p = tmp_path / "odd.mcap"
+    with open(p, "wb") as f:
+        w = Writer(f)
+        w.start(profile=PROFILE, library="test")
+        sid = w.register_schema(STATE_SCHEMA_NAME, "protobuf", file_descriptor_set(LAYOUT, "State"))
+        import json
+
+        ch = w.register_channel(
+            STATE_TOPIC, "protobuf", sid, metadata={LAYOUT_KEY: json.dumps(LAYOUT.to_json())}
+        )
+        w.add_message(ch, 0, TickEncoder(LAYOUT).encode(np.zeros(LAYOUT.size)), 0)
+        w.add_message(ch, 1, b"\x0d\x00\x00\x00\x00", 1)  # valid protobuf, another layout
+        w.finish()
+    with pytest.raises(LogFormatError, match="/state messages do not match their layout"):
+        load_frames(p)
