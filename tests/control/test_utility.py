@@ -540,3 +540,45 @@ def test_partners_form_a_support_no_two_of_which_neighbour() -> None:
         [0, 1, 1, 0],
         [1, 0, 0, 1],
     ]
+
+
+def test_the_kernels_take_their_argument_groups_in_the_groups_order() -> None:
+    # The scheduler calls kernel(*tables, *legs, params, state, *decisions, ...): a kernel
+    # whose parameters drifted from its groups' fields would read one array as another.
+    import inspect
+
+    from fistool.control.utility.onset import _liftoffs_tick
+    from fistool.control.utility.recovery import _recovery
+    from fistool.control.utility.structs import (
+        Decisions,
+        LegGeometry,
+        SweepTables,
+        Tick,
+        UtilityTables,
+    )
+    from fistool.control.utility.touchdown import _touchdown_tick
+
+    def params(kernel):
+        return list(inspect.signature(kernel.py_func).parameters)
+
+    shared = [*LegGeometry._fields, "prm", "state", *Decisions._fields]
+    assert params(_liftoffs_tick) == [*UtilityTables._fields, *shared, *Tick._fields, "out"]
+    assert params(_touchdown_tick)[: len(SweepTables._fields) + len(shared)] == [
+        *SweepTables._fields,
+        *shared,
+    ]
+    assert params(_recovery)[: len(SweepTables._fields) + len(shared)] == [
+        *SweepTables._fields,
+        *shared,
+    ]
+
+
+def test_tick_params_name_every_field_once() -> None:
+    from fistool.control.utility.structs import TICK_PARAMS, tick_params
+
+    values = {k: 0.0 for k in TICK_PARAMS.names}
+    assert tick_params(**values).shape == (1,)
+    with pytest.raises(TypeError, match="missing \\['u_bar'\\]"):
+        tick_params(**{k: v for k, v in values.items() if k != "u_bar"})
+    with pytest.raises(TypeError, match="unknown \\['u_barr'\\]"):
+        tick_params(**values, u_barr=0.1)

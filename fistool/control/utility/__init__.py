@@ -52,12 +52,14 @@ follows the capture point, limited so the legs never cross.
 
 A stance leg counts as support once its foot has touched the ground (a swing that ran out of
 time ends in a stance still reaching down). The per-tick work is compiled with numba (one
-kernel for swing onset, one for a touchdown), on state kept in arrays by the scheduler object:
+kernel for swing onset, one for a touchdown), on state kept in arrays by the scheduler object
+and handed to them in named groups (:mod:`.structs`):
 ``benchmarks/bench_utility.py`` measures it against the explicit Minkowski sums.
 
 Modules: :mod:`.onset` (layers 1-4, the attitude term, the yield rule), :mod:`.touchdown`,
-:mod:`.recovery`, :mod:`.scheduler` (:class:`UtilityScheduler`), :mod:`.rules` (rule codes and
-the packed-array layout the kernels share).
+:mod:`.recovery`, :mod:`.scheduler` (:class:`UtilityScheduler`), :mod:`.rules` (rule codes,
+the recovery record's fields), :mod:`.structs` (the kernels' parameter and state records and
+their argument groups, by name).
 """
 
 from fistool.control.params import UtilityParams

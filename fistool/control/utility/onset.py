@@ -10,25 +10,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fistool.control.utility.rules import (
-    P_ATT_GAIN,
-    P_FILTER_HZ,
-    P_HYST,
-    P_MIN_SPEED,
-    P_SWING_TIME,
-    P_U_BAR,
-    P_US_BAR,
     RULE_MARGINAL_HIGH,
     RULE_NEIGHBOUR,
     RULE_SWING,
     RULE_UTILITY_HIGH,
     RULE_WORKSPACE,
     RULE_YIELD,
-    S_COS,
-    S_DIRECTION,
-    S_DT,
-    S_SIN,
-    S_T_LAST,
-    S_V_REL,
     SPENT_MARGIN,
     TOGETHER_FRAC,
     FloatArray,
@@ -147,20 +134,26 @@ def _partners(
 
 @numba.njit(cache=True)
 def _liftoffs_tick(
-    dims: int,
-    C: FloatArray,
-    C3: FloatArray,
-    x0t: FloatArray,
-    deltat: FloatArray,
-    N: int,
+    # UtilityTables
+    u_dims: int,
+    u_C2: FloatArray,
+    u_C3: FloatArray,
+    u_x0: FloatArray,
+    u_delta: FloatArray,
+    u_N: int,
+    # LegGeometry
     tl: NDArray[np.int64],
     x_min: FloatArray,
     x_max: FloatArray,
     margin_x: FloatArray,
     delta: FloatArray,
     neighbours: NDArray[np.int64],
-    prm: FloatArray,
-    st: FloatArray,
+    side: FloatArray,
+    off_y: FloatArray,
+    # the run's constants and the state records
+    prm: NDArray[np.void],
+    state: NDArray[np.void],
+    # Decisions
     since_ref: FloatArray,
     td_x: FloatArray,
     x: FloatArray,
@@ -171,6 +164,9 @@ def _liftoffs_tick(
     rule: NDArray[np.int64],
     plants: NDArray[np.bool_],
     swing_dir: NDArray[np.int64],
+    lo_cache: FloatArray,
+    rec: FloatArray,
+    # Tick
     t: float,
     R: FloatArray,
     com: FloatArray,
@@ -184,15 +180,17 @@ def _liftoffs_tick(
     out: NDArray[np.int64],
 ) -> int:
     """One tick of swing onset (the four layers); the legs to lift go to
-    ``out`` in order, their count is returned. State arrays are updated in place."""
+    ``out`` in order, their count is returned. ``state``'s record and the decisions are
+    updated in place. Parameters: the groups of ``structs``, unpacked."""
+    par, st = prm[0], state[0]
     n = len(tl)
-    L = len(x0t)
+    L = len(u_x0)
     # Heading, foot x over each hip, the body's filtered speed over its feet, sweep direction.
     nrm = math.hypot(R[0, 0], R[1, 0])
     if nrm == 0:
         nrm = 1.0
     c, sn = R[0, 0] / nrm, R[1, 0] / nrm
-    st[S_COS], st[S_SIN] = c, sn
+    st["cos"], st["sin"] = c, sn
     # A stance leg whose foot has not found the ground yet (its swing ran out of time) is no
     # support: it neither counts in U* nor lets its neighbours lift (layer 3), else a diagonal
     # pair lifts over a foot still reaching down and the body has one leg left.
@@ -205,20 +203,20 @@ def _liftoffs_tick(
             since_ref[k] = since_s[k]
             td_x[k] = x[k]
     v_now = c * (base_vel[0] - surface_vel[0]) + sn * (base_vel[1] - surface_vel[1])
-    if math.isnan(st[S_T_LAST]):
-        st[S_V_REL] = v_now
+    if math.isnan(st["t_last"]):
+        st["v_rel"] = v_now
     else:
-        a = 1.0 - math.exp(-2.0 * math.pi * prm[P_FILTER_HZ] * max(t - st[S_T_LAST], 0.0))
-        st[S_V_REL] += a * (v_now - st[S_V_REL])
-    st[S_T_LAST] = t
-    direction = int(st[S_DIRECTION])
-    if direction == 0 and st[S_V_REL] < -prm[P_HYST]:
+        a = 1.0 - math.exp(-2.0 * math.pi * par["filter_hz"] * max(t - st["t_last"], 0.0))
+        st["v_rel"] += a * (v_now - st["v_rel"])
+    st["t_last"] = t
+    direction = st["direction"]
+    if direction == 0 and st["v_rel"] < -par["hysteresis_mps"]:
         direction = 1
-    elif direction == 1 and st[S_V_REL] > prm[P_HYST]:
+    elif direction == 1 and st["v_rel"] > par["hysteresis_mps"]:
         direction = 0
-    st[S_DIRECTION] = direction
-    v = max(abs(st[S_V_REL]), prm[P_MIN_SPEED])
-    st[S_DT] = delta[0] / v
+    st["direction"] = direction
+    v = max(abs(st["v_rel"]), par["min_speed_mps"])
+    st["dt"] = delta[0] / v
 
     # U and U* of the stance legs (table leg order).
     xt, tdt, dtt = np.zeros(L), np.zeros(L), np.ones(L)
@@ -226,18 +224,18 @@ def _liftoffs_tick(
     dirs = np.full(L, direction, dtype=np.int64)
     for k in range(n):
         l = tl[k]
-        xt[l], tdt[l], dtt[l], mask[l] = x[k], td_x[k], deltat[l] / v, stance[k]
+        xt[l], tdt[l], dtt[l], mask[l] = x[k], td_x[k], u_delta[l] / v, stance[k]
     Ut, Ust = np.empty(L), np.empty(L)
-    _utilities(dims, C, C3, x0t, deltat, N, mask, xt, tdt, dirs, dtt, Ut, Ust)
+    _utilities(u_dims, u_C2, u_C3, u_x0, u_delta, u_N, mask, xt, tdt, dirs, dtt, Ut, Ust)
     for k in range(n):
         U[k], Us[k] = Ut[tl[k]], Ust[tl[k]]
 
-    u_bar = prm[P_U_BAR]
-    gain = prm[P_ATT_GAIN]
-    shift = st[S_V_REL] * 0.5 * prm[P_SWING_TIME]  # feet over the body until mid-swing
+    u_bar = par["u_bar"]
+    gain = par["attitude_gain"]
+    shift = st["v_rel"] * 0.5 * par["swing_time_s"]  # feet over the body until mid-swing
     sgn = 1.0 if direction == 0 else -1.0
     ub_max = 0.5 * (1.0 + u_bar) if gain > 0.0 else u_bar  # highest U_bar the term may set
-    together = TOGETHER_FRAC * prm[P_SWING_TIME]
+    together = TOGETHER_FRAC * par["swing_time_s"]
     partner = _partners(since_ref, neighbours, together)  # by their last touchdowns
     swinging = np.empty(n, dtype=np.bool_)
     near = np.empty(n, dtype=np.bool_)
@@ -279,7 +277,7 @@ def _liftoffs_tick(
                 # Plant the neighbours that are past mid-swing (landing near their target); one
                 # that has just lifted finishes its swing (else all legs thrash).
                 for j in neighbours[k]:
-                    if j >= 0 and swing[j] and t - since_s[j] > 0.5 * prm[P_SWING_TIME]:
+                    if j >= 0 and swing[j] and t - since_s[j] > 0.5 * par["swing_time_s"]:
                         plants[j] = True
                 continue
             out[n_out] = k
@@ -317,7 +315,7 @@ def _liftoffs_tick(
                     joined = True  # lifted this tick, or within ``together`` before
         if not U[k] < ub:
             rule[k] = RULE_UTILITY_HIGH
-        elif not (Us[k] < prm[P_US_BAR] or joined):
+        elif not (Us[k] < par["us_bar"] or joined):
             rule[k] = RULE_MARGINAL_HIGH
         elif busy:
             rule[k] = RULE_NEIGHBOUR
@@ -335,7 +333,9 @@ def _liftoffs_tick(
                     pending = True
             if pending:  # only worth a new query if another leg might lift this tick
                 mask[tl[k]] = False
-                _utilities(dims, C, C3, x0t, deltat, N, mask, xt, tdt, dirs, dtt, Ut, Ust)
+                _utilities(
+                    u_dims, u_C2, u_C3, u_x0, u_delta, u_N, mask, xt, tdt, dirs, dtt, Ut, Ust
+                )
                 for j in range(n):
                     if stance[j]:
                         Us[j] = Ust[tl[j]]

@@ -10,13 +10,6 @@ from numpy.typing import NDArray
 
 from fistool.control.utility.rules import (
     GRAVITY,
-    P_MASS,
-    P_MAX_HORIZON,
-    P_MIN_SPEED,
-    P_REC_MARGIN,
-    P_U_BAR,
-    S_DIRECTION,
-    S_V_REL,
     FloatArray,
 )
 from fistool.fis.query import add_support
@@ -87,22 +80,42 @@ def _add_fis(
 
 @numba.njit(cache=True)
 def _recovery(
+    # SweepTables
     H: FloatArray,
     x0t: FloatArray,
     deltat: FloatArray,
     N: int,
     normals: FloatArray,
-    tl: NDArray[np.int64],
-    delta: FloatArray,
+    td_nominal: FloatArray,
     area: FloatArray,
     xnodes: FloatArray,
     xnodes_u: FloatArray,
-    prm: FloatArray,
-    st: FloatArray,
-    x: FloatArray,
+    # LegGeometry
+    tl: NDArray[np.int64],
+    x_min: FloatArray,
+    x_max: FloatArray,
+    margin_x: FloatArray,
+    delta: FloatArray,
+    neighbours: NDArray[np.int64],
+    side: FloatArray,
+    off_y: FloatArray,
+    # the run's constants and the state records
+    prm: NDArray[np.void],
+    state: NDArray[np.void],
+    # Decisions
+    since_ref: FloatArray,
     td_x: FloatArray,
+    x: FloatArray,
+    U: FloatArray,
+    Us: FloatArray,
+    u_bar_k: FloatArray,
+    miss: FloatArray,
+    rule: NDArray[np.int64],
+    plants: NDArray[np.bool_],
+    swing_dir: NDArray[np.int64],
     lo_cache: FloatArray,
     rec: FloatArray,
+    # this leg and tick
     leg: int,
     x_nom: float,
     remaining: float,
@@ -111,19 +124,20 @@ def _recovery(
 ) -> float:
     """Push recovery (Sec. III-C): the feasible touchdown closest to ``x_nom``."""
     g = GRAVITY
-    d = int(st[S_DIRECTION])
-    v = max(abs(st[S_V_REL]), prm[P_MIN_SPEED])
+    par, st = prm[0], state[0]
+    d = st["direction"]
+    v = max(abs(st["v_rel"]), par["min_speed_mps"])
     sign = -1.0 if d == 0 else 1.0  # feet move back relative to hips when moving forward
     n = len(tl)
-    max_h = prm[P_MAX_HORIZON]
+    max_h = par["max_horizon_s"]
     # Horizon: until the next swing onset, where a stance leg's U will reach U_bar.
     horizon = max_h
     for k in range(n):
         if stance[k]:
-            x_lo = _liftoff_x(area, xnodes_u, lo_cache, td_x, prm[P_U_BAR], k, d)
+            x_lo = _liftoff_x(area, xnodes_u, lo_cache, td_x, par["u_bar"], k, d)
             horizon = min(horizon, abs(x[k] - x_lo) / v)
     horizon = min(max(horizon, remaining + 0.05), max_h)
-    mass = prm[P_MASS]
+    mass = par["mass_kg"]
     J0, J1 = mass * v_err, mass * g * horizon
     dts = delta[leg] / v
     t_new = max(horizon - remaining, 0.0)
@@ -140,7 +154,7 @@ def _recovery(
     h_nom = h_stance.copy()
     _add_fis(H, x0t, deltat, N, tl[leg], x_nom, x_nom + sign * v * t_new, dts, d, h_nom)
     m_nom = h_nom.min()
-    need = prm[P_REC_MARGIN] * mass * g * horizon
+    need = par["recovery_margin_frac"] * mass * g * horizon
     feasible = True
     x_td, m = x_nom, m_nom
     if m_nom < need:

@@ -1,5 +1,5 @@
 """The utility scheduler's shared vocabulary: rule codes logged per leg, the recovery record's
-fields, and the layout of the packed parameter and state arrays its compiled kernels share."""
+fields, and the constants of the onset layers (the kernels' typed structures: ``structs``)."""
 
 from __future__ import annotations
 
@@ -29,14 +29,6 @@ RULE_NAMES = (
 )
 
 
-# Indices into the packed arrays the compiled tick shares with the scheduler object.
-# Parameters (float):
-P_U_BAR, P_US_BAR, P_MIN_SPEED, P_HYST, P_FILTER_HZ, P_HALF_WIDTH, P_SWING_TIME = range(7)
-P_RECOVERY, P_REC_MARGIN, P_MAX_HORIZON, P_CP_GAIN, P_SAG_GAIN = range(7, 12)
-P_STEP_IN, P_STEP_OUT, P_MASS, P_HEIGHT, P_ATT_GAIN = range(12, 17)
-# Scalar state (float): filtered speed, last tick time (NaN before the first), sweep direction,
-# FIS time scale of the first leg, heading cos/sin.
-S_V_REL, S_T_LAST, S_DIRECTION, S_DT, S_COS, S_SIN = range(6)
 # Per-leg recovery record (float), logged as ``recovery.*``.
 RECOVERY_FIELDS = (
     "impulse_x_Ns",

@@ -16,10 +16,15 @@ from fistool.control.utility.rules import (
     RECOVERY_FIELDS,
     RULE_NAMES,
     RULE_NONE,
-    S_DIRECTION,
-    S_DT,
-    S_V_REL,
     FloatArray,
+)
+from fistool.control.utility.structs import (
+    Decisions,
+    LegGeometry,
+    SweepTables,
+    UtilityTables,
+    new_state,
+    tick_params,
 )
 from fistool.control.utility.touchdown import _touchdown_tick
 from fistool.errors import ParameterError
@@ -112,29 +117,27 @@ class UtilityScheduler:
         self._xnodes = np.array([tables.x[l] for l in self.tl])
         self._xnodes_u = np.array([ut.x[l] for l in self.tl])
         self._area = np.array([[ut.volume[d, l] for l in self.tl] for d in (FORWARD, BACKWARD)])
-        self._prm = np.array(
-            [
-                p.utility_threshold,
-                p.marginal_utility_threshold,
-                p.min_speed_mps,
-                p.direction_hysteresis_mps,
-                p.speed_filter_hz,
-                self.half_width,
-                swing_time_s,
-                float(p.recovery),
-                p.recovery_margin_frac,
-                p.max_horizon_s,
-                p.capture_point_gain,
-                p.sagittal_feedback_gain,
-                p.lateral_step_in_frac,
-                p.lateral_step_out_frac,
-                self.mass,
-                self.h,
-                p.attitude_gain,
-            ]
+        self._prm = tick_params(
+            u_bar=p.utility_threshold,
+            us_bar=p.marginal_utility_threshold,
+            min_speed_mps=p.min_speed_mps,
+            hysteresis_mps=p.direction_hysteresis_mps,
+            filter_hz=p.speed_filter_hz,
+            half_width_m=self.half_width,
+            swing_time_s=swing_time_s,
+            recovery=bool(p.recovery),
+            recovery_margin_frac=p.recovery_margin_frac,
+            max_horizon_s=p.max_horizon_s,
+            capture_point_gain=p.capture_point_gain,
+            sagittal_gain=p.sagittal_feedback_gain,
+            step_in_frac=p.lateral_step_in_frac,
+            step_out_frac=p.lateral_step_out_frac,
+            mass_kg=self.mass,
+            hip_height_m=self.h,
+            attitude_gain=p.attitude_gain,
         )
         # State.
-        self._st = np.array([0.0, math.nan, float(FORWARD), 0.0, 1.0, 0.0])
+        self._st = new_state(FORWARD)
         self._since = np.full(n, -1.0)
         self.td_x = np.zeros(n)  # foot x at each leg's last touchdown (U's reference)
         self.x = np.zeros(n)
@@ -149,6 +152,22 @@ class UtilityScheduler:
         self._rec = np.full((n, len(RECOVERY_FIELDS)), math.nan)
         self._rec[:, RECOVERY_FIELDS.index("feasible")] = 0.0
         self._out = np.zeros(n, dtype=np.int64)
+        # The kernels' argument groups (the arrays above, not copies: updates show in both).
+        self._ut = UtilityTables(
+            self._dims_u, self._C2, self._C3, self._x0u, self._deltau, self._Nu
+        )
+        self._sw = SweepTables(
+            self._H, self._x0t, self._deltat, self._N, self._normals, self.td_nominal,
+            self._area, self._xnodes, self._xnodes_u,
+        )  # fmt: skip
+        self._legs = LegGeometry(
+            self.tl, self.x_min, self.x_max, self.margin_x, self.delta, self.neighbours,
+            self.side, self.off_y,
+        )  # fmt: skip
+        self._dec = Decisions(
+            self._since, self.td_x, self.x, self.U, self.Us, self.u_bar_k, self.miss,
+            self.rule, self._plants, self._swing_dir, self._lo_cache, self._rec,
+        )  # fmt: skip
         self.notes = self._threshold_notes()
 
     def _threshold_notes(self) -> list[str]:
@@ -184,17 +203,17 @@ class UtilityScheduler:
     @property
     def direction(self) -> int:
         """Sweep direction of the FIS: 0 forward, 1 backward movement."""
-        return int(self._st[S_DIRECTION])
+        return int(self._st[0]["direction"])
 
     @property
     def v_rel(self) -> float:
         """The body's low-passed speed over its stance feet along the heading, m/s."""
-        return float(self._st[S_V_REL])
+        return float(self._st[0]["v_rel"])
 
     @property
     def dt(self) -> float:
         """FIS time scale ``delta / v`` of the first leg this tick, s."""
-        return float(self._st[S_DT])
+        return float(self._st[0]["dt"])
 
     def recovery_record(self, leg: int) -> dict[str, float]:
         """The last recovery decision for ``leg`` (see ``RECOVERY_FIELDS``)."""
@@ -207,11 +226,10 @@ class UtilityScheduler:
         landed = np.array([st.landed for st in legs])
         since = np.array([st.since_s for st in legs])
         n_out = _liftoffs_tick(
-            self._dims_u, self._C2, self._C3, self._x0u, self._deltau, self._Nu, self.tl, self.x_min, self.x_max,
-            self.margin_x, self.delta, self.neighbours, self._prm, self._st, self._since,
-            self.td_x, self.x, self.U, self.Us, self.u_bar_k, self.miss, self.rule,
-            self._plants, self._swing_dir, s.t_s, kin.R, kin.com, kin.foot_pos, kin.hip_pos, s.base_lin_vel, ctx.surface_vel,
-            swing, landed, since, self._out,
+            *self._ut, *self._legs, self._prm, self._st, *self._dec,
+            s.t_s, kin.R, kin.com, kin.foot_pos, kin.hip_pos, s.base_lin_vel, ctx.surface_vel,
+            swing, landed, since,
+            self._out,
         )  # fmt: skip
         return self._out[:n_out].tolist()
 
@@ -225,12 +243,9 @@ class UtilityScheduler:
         stance = np.array([lg.mode == STANCE and lg.landed for lg in legs])
         target = np.empty(3)
         _touchdown_tick(
-            self._H, self._x0t, self._deltat, self._N, self._normals, self.tl, self.x_min,
-            self.x_max, self.delta, self.td_nominal, self._area, self._xnodes, self._xnodes_u,
-            self.side,
-            self.off_y, self._prm, self._st, self.x, self.td_x, self._swing_dir, self._lo_cache,
-            self._rec, leg, s.t_s, st.since_s, float(st.liftoff_pos[2]), s.base_lin_vel,
-            ctx.kin.hip_pos, ctx.v_cmd_world, stance, target,
+            *self._sw, *self._legs, self._prm, self._st, *self._dec,
+            leg, s.t_s, st.since_s, float(st.liftoff_pos[2]), s.base_lin_vel, ctx.kin.hip_pos,
+            ctx.v_cmd_world, stance, target,
         )  # fmt: skip
         return target
 
