@@ -139,7 +139,11 @@ def utility_traces(
     t = state.index.to_numpy(dtype=float)
     for ax, leg in zip(np.atleast_1d(axes), legs, strict=True):
         ax.plot(
-            t, state[f"ctrl.legs.{leg}.utility"], lw=0.8, color=LEG_COLORS.get(leg, "k"), label="U"
+            t,
+            state[f"ctrl.legs.{leg}.utility"],
+            lw=0.8,
+            color=LEG_COLORS.get(leg, "k"),
+            label="U (in each leg's colour)",
         )
         mu_col = f"ctrl.legs.{leg}.marginal_utility"
         if mu_col in state.columns:
@@ -163,8 +167,9 @@ def utility_traces(
             ax.vlines(onsets, 0, 1, color="k", lw=0.5, alpha=0.5)
         ax.set_ylabel(leg)
         ax.set_ylim(-0.05, 1.05)
+    # One legend for every panel, above them (the panels differ only in the leg).
     np.atleast_1d(axes)[0].legend(
-        fontsize=7, loc="lower right", bbox_to_anchor=(1.0, 1.0), ncol=3, frameon=False
+        fontsize=7, loc="lower right", bbox_to_anchor=(1.0, 1.0), ncol=4, frameon=False
     )
     np.atleast_1d(axes)[-1].set_xlabel("time [s] (ticks: swing onsets)")
     fig.tight_layout()
