@@ -61,10 +61,13 @@ def reports(tmp_path_factory) -> dict[str, Path]:
     analyze_log(logs[0], tmp / "run")
     compare_logs([str(p) for p in logs], tmp / "compare")
     suite = tmp / "suite.toml"
-    suite.write_text(
-        'suite = "html"\ndescription = "a grid of two stands"\n'
-        '[[grids]]\nname = "stand-{seed}"\nscenario = "stand"\nset = ["duration_s=1"]\n'
-        'seed = [0, 1]\nexpect = ["fell = false"]\n'
+    suite.write_text(  # a push grid: the suite report draws its push map
+        'suite = "html"\ndescription = "two pushes on a standing robot"\n[[grids]]\n'
+        'name = "stand-{direction_deg}"\nscenario = "stand"\n'
+        "axes = { direction_deg = [0, 90], impulse_Ns_per_kg = [0.5] }\n"
+        'set = ["duration_s=2", "pushes=[{t_s=0.5, direction_deg={direction_deg}, '
+        'impulse_Ns_per_kg={impulse_Ns_per_kg}, duration_s=0.1}]"]\n'
+        'expect = ["fell = false"]\n'
     )
     run_suite(str(suite), tmp / "suite", jobs=1)
     return {
@@ -90,8 +93,7 @@ def test_a_report_renders_with_no_error_every_image_and_link_whole(browser, repo
     images = page.eval_on_selector_all(
         "img", "els => els.map(e => [e.alt || e.src.slice(0, 40), e.complete, e.naturalWidth])"
     )
-    if kind != "suite":  # a suite shows maps only over grid axes other than the seed
-        assert images, f"the {kind} report shows no figure"
+    assert images, f"the {kind} report shows no figure"
     assert [alt for alt, complete, width in images if not complete or width == 0] == []
     hrefs = page.eval_on_selector_all("a", "els => els.map(e => e.href)")
     for href in hrefs:
