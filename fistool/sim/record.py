@@ -138,20 +138,12 @@ class TickRecorder:
         self.values = np.zeros(L.size)
         self.controller = controller
         controller.bind_terms(L, "ctrl")
-        c = L.cols
-        self._pos, self._quat = c("base.pos.*"), c("base.quat.*")
-        self._rpy, self._vel, self._omega = c("base.rpy.*"), c("base.vel.*"), c("base.omega.*")
-        self._v = c("base.v_over_surface")[0], c("base.surface_vel_x")[0]
-        self._q, self._qd, self._tau = c("joint.q"), c("joint.qd"), c("joint.tau")
-        self._contact, self._force = c("foot.*.contact"), c("foot.*.force.*")
-        self._foot = c("foot.*.[xyz]")
-        self._hip = c("foot.*.[xyz]_hip")
-        self._surface = c("foot.*.surface")
-        self._cmd = c("cmd.*")
-        self._belts = L.cols_under("belts")
-        self._ext = c("ext.force.*"), c("ext.torque.*")
-        self._push, self._tension = c("ext.push")[0], c("ext.leash_tension")[0]
-        self._handle = c("ext.handle.*") if leash else None
+        self._leash = leash
+        runner = runner_fields(controller.robot.leg_names, n_joints, self.labels, belts, leash)
+        self._n_runner = sum(f.width for f in runner)
+        # record() fills the simulator's fields in one pass, in the order runner_fields()
+        # declares them: they must be the layout's first columns.
+        assert L.columns[: self._n_runner] == RecordLayout(tuple(runner)).columns
 
     def record(
         self,
@@ -164,45 +156,40 @@ class TickRecorder:
     ) -> FloatArray:
         """This tick's record: ``qpos``/``qvel`` the free base's MuJoCo state, ``q``/``qd``
         the actuated joints'."""
-        v = self.values
         R = w.R
-        v[self._pos] = qpos[0:3]
-        v[self._quat] = qpos[3:7]
         yaw = math.atan2(R[1, 0], R[0, 0])
         roll = math.atan2(R[2, 1], R[2, 2])
         pitch = math.asin(max(-1.0, min(1.0, -R[2, 0])))
-        v[self._rpy] = (roll, pitch, yaw)
-        v[self._vel] = qvel[0:3]
-        v[self._omega] = R @ qvel[3:6]
-        v[self._v[0]] = w.v_over
-        v[self._v[1]] = w.v_surf
-        v[self._q] = q
-        v[self._qd] = qd
-        v[self._tau] = tau
-        v[self._contact] = w.contact
-        v[self._force] = [x for f in w.force for x in f]
+        # The simulator's fields in layout order (checked in __init__), as one list of Python
+        # floats and one slice assignment: 25 numpy assignments cost three times as much.
+        vals: list[float] = qpos[0:7].tolist()
+        vals += (roll, pitch, yaw)
+        vals += qvel[0:3].tolist()
+        vals += (R @ qvel[3:6]).tolist()
+        vals += (w.v_over, w.v_surf)
+        vals += q.tolist()
+        vals += qd.tolist()
+        vals += tau.tolist()
         kin = self.controller.kin
-        v[self._foot] = kin.foot_pos.ravel()
-        # Foot from hip in the heading frame, in Python floats (four legs: cheaper than numpy).
         c, sn = math.cos(yaw), math.sin(yaw)
-        hip: list[float] = []
-        for (fx, fy, fz), (hx, hy, hz) in zip(
-            kin.foot_pos.tolist(), kin.hip_pos.tolist(), strict=True
-        ):
-            dx, dy = fx - hx, fy - hy
-            hip += (c * dx + sn * dy, -sn * dx + c * dy, fz - hz)
-        v[self._hip] = hip
         lab = self._label_of
-        v[self._surface] = [lab[s] for s in w.surface]
-        v[self._cmd] = (w.cmd.vx_mps, w.cmd.vy_mps, w.cmd.yaw_rate_rps)
-        if len(self._belts):
-            v[self._belts] = w.speeds
-        v[self._ext[0]] = w.f_ext
-        v[self._ext[1]] = w.torque
-        v[self._push] = w.push_i
-        v[self._tension] = w.tension
-        if self._handle is not None and w.handle is not None:
-            v[self._handle] = w.handle
+        for k, ((fx, fy, fz), (hx, hy, hz)) in enumerate(
+            zip(kin.foot_pos.tolist(), kin.hip_pos.tolist(), strict=True)
+        ):
+            dx, dy = fx - hx, fy - hy  # foot from hip, in the heading frame
+            vals.append(w.contact[k])
+            vals += w.force[k]
+            vals += (fx, fy, fz, c * dx + sn * dy, -sn * dx + c * dy, fz - hz)
+            vals.append(lab[w.surface[k]])
+        vals += (w.cmd.vx_mps, w.cmd.vy_mps, w.cmd.yaw_rate_rps)
+        vals += w.speeds
+        vals += w.f_ext.tolist()
+        vals += w.torque.tolist()
+        vals += (w.push_i, w.tension)
+        if self._leash:
+            vals += w.handle.tolist() if w.handle is not None else [math.nan] * 3
+        v = self.values
+        v[: self._n_runner] = vals
         self.controller.write_terms(v)
         return v
 
