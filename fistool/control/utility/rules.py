@@ -6,6 +6,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from fistool.records import Field
+
 FloatArray = NDArray[np.float64]
 GRAVITY = 9.81
 # Legs whose touchdowns lie within this fraction of a swing time of each other landed together
@@ -39,13 +41,14 @@ RECOVERY_FIELDS = (
     "nominal_x_m",
     "touchdown_x_m",
 )
-# Unit and meaning of each recovery field (NaN while no recovery step is planned).
-RECOVERY_DOC = {
-    "impulse_x_Ns": ("N s", "horizontal impulse the recovery step must supply"),
-    "impulse_z_Ns": ("N s", "vertical impulse over the recovery horizon"),
-    "horizon_s": ("s", "time left to supply it"),
-    "feasible": ("", "1 if the impulse lies inside the combined FIS", "int"),
-    "margin_Ns": ("N s", "distance of the impulse inside (+) or outside (-) the FIS"),
-    "nominal_x_m": ("m", "touchdown the impulse ratio gives, from the hip"),
-    "touchdown_x_m": ("m", "touchdown chosen for the recovery, from the hip"),
-}
+# The recovery record as logged fields (``recovery.*``; NaN while no recovery step is planned).
+RECOVERY_TERMS = (
+    Field("impulse_x_Ns", "N s", "horizontal impulse the recovery step must supply"),
+    Field("impulse_z_Ns", "N s", "vertical impulse over the recovery horizon"),
+    Field("horizon_s", "s", "time left to supply it"),
+    Field("feasible", "", "1 if the impulse lies inside the combined FIS", "int"),
+    Field("margin_Ns", "N s", "distance of the impulse inside (+) or outside (-) the FIS"),
+    Field("nominal_x_m", "m", "touchdown the impulse ratio gives, from the hip"),
+    Field("touchdown_x_m", "m", "touchdown chosen for the recovery, from the hip"),
+)
+assert tuple(f.name for f in RECOVERY_TERMS) == RECOVERY_FIELDS

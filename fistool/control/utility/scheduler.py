@@ -12,8 +12,8 @@ from fistool.control.params import UtilityParams
 from fistool.control.state import STANCE, SWING
 from fistool.control.utility.onset import _liftoffs_tick
 from fistool.control.utility.rules import (
-    RECOVERY_DOC,
     RECOVERY_FIELDS,
+    RECOVERY_TERMS,
     RULE_NAMES,
     RULE_NONE,
     FloatArray,
@@ -33,7 +33,7 @@ from fistool.fis.sets import BACKWARD, FORWARD
 from fistool.fis.tables import FISTables
 from fistool.fis.threshold import marginal_utility_band
 from fistool.fis.utility import touchdown_position
-from fistool.records import Field, RecordLayout
+from fistool.records import Field, RecordLayout, prefixed
 from fistool.robot.model import RobotModel
 
 
@@ -265,7 +265,7 @@ class UtilityScheduler:
             Field("rule", "", f"the lift-off rule that decided this tick: {rule}", "int"),
             Field("x_hip", "m", "foot from its hip along the sweep, heading frame"),
             Field("touchdown_ref_x", "m", "touchdown point from the hip (impulse ratio)"),
-            *[Field(f"recovery.{n}", *RECOVERY_DOC[n]) for n in RECOVERY_FIELDS],
+            *prefixed("recovery", RECOVERY_TERMS),
         ]
         gait = [
             Field("direction", "", "sweep direction of the FIS: 0 forward, 1 backward", "int"),
