@@ -548,7 +548,6 @@ def test_the_kernels_take_their_argument_groups_in_the_groups_order() -> None:
     import inspect
 
     from fistool.control.utility.onset import _liftoffs_tick
-    from fistool.control.utility.recovery import _recovery
     from fistool.control.utility.structs import (
         Decisions,
         LegGeometry,
@@ -564,10 +563,6 @@ def test_the_kernels_take_their_argument_groups_in_the_groups_order() -> None:
     shared = [*LegGeometry._fields, "prm", "state", *Decisions._fields]
     assert params(_liftoffs_tick) == [*UtilityTables._fields, *shared, *Tick._fields, "out"]
     assert params(_touchdown_tick)[: len(SweepTables._fields) + len(shared)] == [
-        *SweepTables._fields,
-        *shared,
-    ]
-    assert params(_recovery)[: len(SweepTables._fields) + len(shared)] == [
         *SweepTables._fields,
         *shared,
     ]

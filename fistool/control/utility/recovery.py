@@ -80,42 +80,22 @@ def _add_fis(
 
 @numba.njit(cache=True)
 def _recovery(
-    # SweepTables
     H: FloatArray,
     x0t: FloatArray,
     deltat: FloatArray,
     N: int,
     normals: FloatArray,
-    td_nominal: FloatArray,
     area: FloatArray,
     xnodes: FloatArray,
     xnodes_u: FloatArray,
-    # LegGeometry
     tl: NDArray[np.int64],
-    x_min: FloatArray,
-    x_max: FloatArray,
-    margin_x: FloatArray,
     delta: FloatArray,
-    neighbours: NDArray[np.int64],
-    side: FloatArray,
-    off_y: FloatArray,
-    # the run's constants and the state records
     prm: NDArray[np.void],
     state: NDArray[np.void],
-    # Decisions
-    since_ref: FloatArray,
-    td_x: FloatArray,
     x: FloatArray,
-    U: FloatArray,
-    Us: FloatArray,
-    u_bar_k: FloatArray,
-    miss: FloatArray,
-    rule: NDArray[np.int64],
-    plants: NDArray[np.bool_],
-    swing_dir: NDArray[np.int64],
+    td_x: FloatArray,
     lo_cache: FloatArray,
     rec: FloatArray,
-    # this leg and tick
     leg: int,
     x_nom: float,
     remaining: float,

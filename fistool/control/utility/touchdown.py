@@ -77,11 +77,8 @@ def _touchdown_tick(
     vcx, vcy = v_cmd[0], v_cmd[1]
     if par["recovery"]:
         x_td = _recovery(
-            H, x0t, deltat, N, normals, td_nominal, area, xnodes, xnodes_u,
-            tl, x_min, x_max, margin_x, delta, neighbours, side, off_y,
-            prm, state,
-            since_ref, td_x, x, U, Us, u_bar_k, miss, rule, plants, swing_dir, lo_cache, rec,
-            leg, x_td, remaining, c * (vcx - vx) + sn * (vcy - vy), stance,
+            H, x0t, deltat, N, normals, area, xnodes, xnodes_u, tl, delta, prm, state, x,
+            td_x, lo_cache, rec, leg, x_td, remaining, c * (vcx - vx) + sn * (vcy - vy), stance,
         )  # fmt: skip
     lat = -sn * (vx - vcx) + c * (vy - vcy)  # velocity error across the heading
     fwd = c * (vx - vcx) + sn * (vy - vcy)
