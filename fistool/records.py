@@ -129,15 +129,6 @@ class RecordLayout:
             at += f.width
         return np.array(out, dtype=np.intp)
 
-    def start(self, name: str) -> int:
-        """The first column of field ``name``."""
-        at = 0
-        for f in self.fields:
-            if f.name == name:
-                return at
-            at += f.width
-        raise KeyError(f"no record field {name!r}")
-
     def cols(self, pattern: str) -> NDArray[np.intp]:
         """Columns of the fields matching ``pattern`` (``*`` matches one path part), in layout
         order, array items expanded: ``cols("foot.*.force.*")`` is every leg's force, leg by leg."""
@@ -150,22 +141,6 @@ class RecordLayout:
             at += f.width
         if not out:
             raise KeyError(f"no record field matches {pattern!r}")
-        return np.array(out, dtype=np.intp)
-
-    def block(self, prefix: str) -> slice:
-        """The contiguous columns of every field under ``prefix`` (``ctrl`` -> ``ctrl.*``)."""
-        idx = self.cols_under(prefix)
-        if not len(idx) or idx[-1] - idx[0] + 1 != len(idx):
-            raise KeyError(f"record fields under {prefix!r} are not contiguous")
-        return slice(int(idx[0]), int(idx[-1]) + 1)
-
-    def cols_under(self, prefix: str) -> NDArray[np.intp]:
-        out: list[int] = []
-        at = 0
-        for f in self.fields:
-            if f.name.startswith(prefix + "."):
-                out += range(at, at + f.width)
-            at += f.width
         return np.array(out, dtype=np.intp)
 
     def tree(self) -> dict[str, Any]:

@@ -53,12 +53,9 @@ def test_patterns_pick_one_path_part_per_star_in_leg_order():
         f"foot.{leg}.force.{a}" for leg in ("LF", "RH") for a in "xyz"
     ]
     assert [cols[i] for i in L.cols("foot.*.contact")] == ["foot.LF.contact", "foot.RH.contact"]
-    assert L.cols("joint.q").tolist() == [3, 4, 5]
-    assert L.block("base") == slice(0, 3) and L.start("ctrl.steps") == 16
+    assert L.cols("joint.q").tolist() == [3, 4, 5] and L.cols("ctrl.steps").tolist() == [16]
     with pytest.raises(KeyError, match="no record field matches"):
         L.cols("foot.*.torque")
-    with pytest.raises(KeyError, match="not contiguous"):
-        RecordLayout((Field("a.x"), Field("b"), Field("a.y"))).block("a")
 
 
 def test_bad_declarations_are_refused_with_the_field_named():

@@ -139,11 +139,9 @@ class TickRecorder:
         self.controller = controller
         controller.bind_terms(L, "ctrl")
         self._leash = leash
-        runner = runner_fields(controller.robot.leg_names, n_joints, self.labels, belts, leash)
-        self._n_runner = sum(f.width for f in runner)
         # record() fills the simulator's fields in one pass, in the order runner_fields()
-        # declares them: they must be the layout's first columns.
-        assert L.columns[: self._n_runner] == RecordLayout(tuple(runner)).columns
+        # declares them; tick_layout() puts them first, the controller's (ctrl.*) after.
+        self._n_runner = sum(1 for c in L.columns if not c.startswith("ctrl."))
 
     def record(
         self,
