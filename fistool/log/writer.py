@@ -3,9 +3,9 @@
 ``/state`` is protobuf with a schema generated from the run's record layout
 (:mod:`fistool.log.encoding`; the layout itself, with units and meanings, rides in the channel's
 metadata); ``/tf`` is JSON ``foxglove.FrameTransform``. Both are read by Foxglove and by any
-MCAP library without fistool. log_time = publish_time = simulated time. The file is flushed every simulated second (the
-runner calls :meth:`McapSink.flush`), so a killed run loses at most that; a finished run ends
-with a ``summary`` metadata record and MCAP's footer.
+MCAP library without fistool. log_time = publish_time = simulated time. The file is flushed
+every simulated second (the runner calls :meth:`McapSink.flush`), so a killed run loses at most
+that; a finished run ends with a ``summary`` metadata record and MCAP's footer.
 """
 
 from __future__ import annotations
