@@ -16,7 +16,19 @@ from fistool.log.writer import McapSink, check_log_path
 from fistool.sim.runner import RunSummary, ScenarioRun
 from fistool.sim.scenario import Scenario, load_scenario
 
-PACKAGES = ("fistool", "mujoco", "pin", "proxsuite", "numpy", "mcap", "example-robot-data")
+# What a run's numbers depend on, recorded with it: the simulator, the model, the balance QP's
+# solver, the compiled kernels, the log's encoding.
+PACKAGES = (
+    "fistool",
+    "mujoco",
+    "pin",
+    "example-robot-data",
+    "daqp",
+    "numba",
+    "numpy",
+    "mcap",
+    "protobuf",
+)
 
 
 def git_revision() -> str:
