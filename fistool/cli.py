@@ -68,7 +68,8 @@ class _Group(click.Group):
 
 
 class _Bar:
-    """A progress bar on stderr, opened by the first :meth:`open` and closed with the block."""
+    """A progress bar on stderr (a suite's runs, relabelled per run), opened by the first
+    :meth:`open` and closed with the block."""
 
     def __init__(self) -> None:
         self.bar: Any = None
@@ -273,18 +274,7 @@ def run_scenario_cmd(
         return
     if not name_or_file:
         raise click.UsageError("give a scenario name or file; --list shows the shipped ones")
-    state = {"done": 0}
-    bar = _Bar()
-
-    def progress(t: float, duration: float) -> None:
-        if quiet:
-            return
-        bar.open(int(duration * 1000), "simulating")
-        ms = int(t * 1000)
-        bar.bar.update(ms - state["done"])
-        state["done"] = ms
-
-    with bar:
+    with _Stages(quiet) as stages:
         result = run_and_log(
             name_or_file,
             sets,
@@ -293,7 +283,7 @@ def run_scenario_cmd(
             seed=seed,
             robot_override=override_path,
             out=out,
-            progress=progress,
+            progress=lambda t, duration: stages("simulating", int(t * 1e3), int(duration * 1e3)),
             viewer=viewer,
             video=video,
         )
