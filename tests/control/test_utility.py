@@ -337,30 +337,38 @@ def go1_3d(go1):  # type: ignore[no-untyped-def]
     return precompute(robot, FISParams(n_nodes=16, hip_height_m=robot.hip_height_m, dims=3))
 
 
-def test_3d_volumes_put_the_papers_thresholds_where_layer_2_decides(go1, go1_3d):  # type: ignore[no-untyped-def]
-    """Sec. IV-A: a lower U*_bar lets a leg swing only while the other legs contribute much of
-    the FIS. RF swings; its neighbours LF and RH must stand; LH, the diagonal, is spent.
-
-    With volumes, U*_bar 0.6 holds LH while LF and RH are spent too and releases it while they
-    are fresh, and 0.8 releases it either way; with areas the same legs' U* stays below 0.6."""
+def _layer_2_case(go1, go1_3d, threshold, others_spent, dims, gain=0.0):  # type: ignore[no-untyped-def]
+    """RF swings; its neighbours LF and RH stand; LH, the diagonal, is spent (U = 0.12), and
+    LF and RH are spent too or fresh (just landed): the scheduler after it settled."""
     from fistool.fis.threshold import utility_position
 
     robot, tables = go1
     modes = [STANCE, SWING, STANCE, STANCE]  # LF, RF, LH, RH
     lh = robot.leg_names.index("LH")
+    p = UtilityParams(marginal_utility_threshold=threshold, utility_dims=dims, attitude_gain=gain)
+    s = UtilityScheduler(robot, tables, p, 0.25, go1_3d if dims == 3 else None)
+    td = float(s.td_nominal[FORWARD][0])
+    s._since[:] = 0.0
+    s.td_x[:] = td
+    q = FISQuery(s.utility_tables)
+    spent = utility_position(q, 0, td, 0.12, FORWARD)  # U = 0.12 < U_bar
+    x = np.full(4, spent if others_spent else td)
+    x[lh] = spent
+    _settle(s, lambda t: _ctx(robot, x, modes=modes, t=t))
+    return s
+
+
+def test_3d_volumes_put_the_papers_thresholds_where_layer_2_decides(go1, go1_3d):  # type: ignore[no-untyped-def]
+    """Sec. IV-A: a lower U*_bar lets a leg swing only while the other legs contribute much of
+    the FIS (:func:`_layer_2_case`, the paper's rule alone).
+
+    With volumes, U*_bar 0.6 holds LH while LF and RH are spent too and releases it while they
+    are fresh, and 0.8 releases it either way; with areas the same legs' U* stays below 0.6.
+    (Under the attitude term the trailing support lifts LH anyway: the next test.)"""
+    lh = go1[0].leg_names.index("LH")
 
     def decide(threshold: float, others_spent: bool, dims: int) -> UtilityScheduler:
-        p = UtilityParams(marginal_utility_threshold=threshold, utility_dims=dims)
-        s = UtilityScheduler(robot, tables, p, 0.25, go1_3d if dims == 3 else None)
-        td = float(s.td_nominal[FORWARD][0])
-        s._since[:] = 0.0
-        s.td_x[:] = td
-        q = FISQuery(s.utility_tables)
-        spent = utility_position(q, 0, td, 0.12, FORWARD)  # U = 0.12 < U_bar
-        x = np.full(4, spent if others_spent else td)
-        x[lh] = spent
-        _settle(s, lambda t: _ctx(robot, x, modes=modes, t=t))
-        return s
+        return _layer_2_case(go1, go1_3d, threshold, others_spent, dims)
 
     held = decide(0.6, True, 3)
     assert held.U[lh] == pytest.approx(0.12, abs=0.01)
@@ -369,6 +377,19 @@ def test_3d_volumes_put_the_papers_thresholds_where_layer_2_decides(go1, go1_3d)
     assert decide(0.8, True, 3).rule[lh] == RULE_SWING
     flat = decide(0.6, True, 2)
     assert flat.rule[lh] == RULE_SWING and flat.Us[lh] < 0.6
+
+
+def test_layer_2_does_not_hold_a_leg_the_attitude_term_lifts_sooner(go1, go1_3d):  # type: ignore[no-untyped-def]
+    """The situation layer 2 decides above (U*_bar 0.6, every stance leg spent, feet behind
+    their hips): the support LH would leave trails the CoM, so the attitude term raises its
+    U_bar, and waiting for U* would only let the body run on past that support."""
+    lh = go1[0].leg_names.index("LH")
+    paper = _layer_2_case(go1, go1_3d, 0.6, True, 3)
+    att = _layer_2_case(go1, go1_3d, 0.6, True, 3, gain=1.0)
+    assert paper.rule[lh] == RULE_MARGINAL_HIGH
+    assert att.miss[lh] > 0 and att.u_bar_k[lh] > 0.15
+    assert att.Us[lh] == pytest.approx(paper.Us[lh]) and att.Us[lh] > 0.6
+    assert att.rule[lh] == RULE_SWING
 
 
 def test_3d_utilities_need_their_tables(go1, go1_3d):  # type: ignore[no-untyped-def]
@@ -475,7 +496,10 @@ def test_when_layer_2_holds_every_spent_leg_the_least_needed_lifts(go1):
     robot, tables = go1
     # U*_bar 0.3 is below the U* of each of four legs in a square stance (1 - (3/4)^2 with
     # areas): the paper's layer 2 would hold all four, and nothing would lift until layer 4.
-    s = UtilityScheduler(robot, tables, Params2(marginal_utility_threshold=0.3), 0.25)
+    # The paper's layer 2 alone (under the attitude term these spent feet, behind the CoM,
+    # would lift by it).
+    p = Params2(marginal_utility_threshold=0.3, attitude_gain=0.0)
+    s = UtilityScheduler(robot, tables, p, 0.25)
     s._since[:] = 0.0
     s.td_x[:] = s.td_nominal[FORWARD][0]
     x = np.array([-0.2, -0.2, -0.2, -0.19])  # all spent; RH a little fresher
@@ -488,7 +512,7 @@ def test_when_layer_2_holds_every_spent_leg_the_least_needed_lifts(go1):
     # waits for).
     modes = [STANCE] * 4
     modes[k] = SWING
-    s2 = UtilityScheduler(robot, tables, Params2(marginal_utility_threshold=0.3), 0.25)
+    s2 = UtilityScheduler(robot, tables, p, 0.25)
     s2._since[:] = 0.0
     s2.td_x[:] = s2.td_nominal[FORWARD][0]
     out, _ = _settle(s2, lambda t: _ctx(robot, x, modes=modes, t=1.0 + t), n=5)

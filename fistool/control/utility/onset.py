@@ -313,6 +313,14 @@ def _liftoffs_tick(
                     continue
                 if (swinging[j] and not swing[j]) or (swing[j] and t - since_s[j] < together):
                     joined = True  # lifted this tick, or within ``together`` before
+        # A leg the attitude term lifts sooner (the support it leaves would trail the CoM) is
+        # not held by layer 2 either: waiting lets the body run on past that support, and the
+        # leg lifts later onto a support that no longer holds the CoM. go1 on the injury
+        # treadmill: layer 2 held the injured leg's diagonal partner through the injured leg's
+        # swing, let it go when that leg touched down, and the body rolled 0.45 rad over the
+        # diagonal left (|roll| p95 0.25 rad, 0.13 with this rule).
+        if ub > u_bar:
+            joined = True
         if not U[k] < ub:
             rule[k] = RULE_UTILITY_HIGH
         elif not (Us[k] < par["us_bar"] or joined):
