@@ -91,14 +91,18 @@ class UtilityParams:
         touchdown_ratio: braking/propelling FIS ratio at touchdown (0.9 in the paper; 0.5 here:
             with 0.9, go1 and anymal_c landed their feet so far ahead (0.19 m and 0.24 m from
             the hip) that they fell within 2-7 s in 5 of 8 treadmill runs, none with 0.5).
-        touchdown_ratio_hind: the same for the hind legs (hips behind the hips' centre); None
-            uses ``touchdown_ratio``. The paper notes the choice "may depend on the leg and its
-            intended function": a knee-forward hind leg (anymal_c) is biased to propel, its
-            ratio reaching only 0.58 at its front limit, so ratio 0.5 lands it 0.21 m ahead of
-            its hip, near the centre of mass. Measured on anymal_c with 0.3 (touchdown 0.03 m
-            ahead): the CoT ramp and split walkway 1 then pass and the legs step evenly
-            (60-63 steps each, against 45-92), but over the noise seeds of ``robustness`` 13
-            of 21 anymal_c runs stay up against 17 with the default, so it is not the default.
+        touchdown_ratio_hind: the setpoint of the hind legs (hips behind the hips' centre)
+            instead; None (default) derives every leg's setpoint from ``touchdown_ratio``: the
+            legs that reach the robot's highest brake/propel ratio take it, and a leg that
+            brakes less takes it scaled by its own reach over theirs
+            (:func:`fistool.fis.utility.leg_touchdown_ratios`; the paper notes the choice "may
+            depend on the leg and its intended function"). A knee-forward hind leg (anymal_c)
+            is biased to propel, its ratio reaching only 0.68 at its front limit against 1.47
+            for the fore legs: at 0.5 it landed 0.21 m ahead of its hip, its diagonal pair
+            lifted and landed 30-40 ms apart, and the body rolled 1.6-3.4x as much as with the
+            clocked trot. Scaled (0.23) it lands just behind the hip, and anymal_c's |roll| p95
+            is within 1.2x of the clocked trot's in 5 of the duel's 6 scenarios (seed 0; 1 of 6
+            before). Identical legs (go1, a1, b1) keep the ratio itself.
         workspace_margin_frac: layer 4 triggers within this fraction of the sweep range from its
             limit (a leg swung from the very edge of its workspace lifts poorly).
         utility_dims: 2 computes U (eq. 7) and U* (eq. 6) from the areas of the sagittal

@@ -6,6 +6,7 @@ reference the fast table queries (:mod:`fistool.fis.query`) are tested against.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -111,6 +112,42 @@ def touchdown_position(
         t = 0.0 if g[i] == g[i + 1] else g[i] / (g[i] - g[i + 1])
         xs.append(x[i] + t * (x[i + 1] - x[i]))
     return float(min(xs, key=abs))
+
+
+def attainable_ratio(tables: FISTables, leg: str, direction: str | int = "forward") -> float:
+    """The largest finite brake/propel ratio ``leg`` reaches over the half of its sweep a stance
+    starts from (see :func:`touchdown_position`); NaN if none is finite."""
+    l = tables.leg_index(leg)
+    d = direction_index(direction)
+    x = tables.x[l]
+    mid = 0.5 * (float(x[0]) + float(x[-1]))
+    r = brake_propel_ratio(tables, d)[l][x >= mid if d == FORWARD else x <= mid]
+    r = r[np.isfinite(r)]
+    return float(r.max()) if len(r) else math.nan
+
+
+def leg_touchdown_ratios(
+    tables: FISTables, legs: list[str], ratio: float, direction: str | int = "forward"
+) -> list[float]:
+    """Each leg's touchdown setpoint: ``ratio`` for the legs that reach the highest
+    :func:`attainable_ratio` on the robot, scaled by their own over it for the others.
+
+    The ratio trades braking against propelling capability, and a leg's geometry bounds it:
+    anymal_c's knee-forward hind legs reach 0.68 at their front limit where its fore legs reach
+    1.47, so the fore legs' setpoint 0.5 put the hind feet at 87 % of their range, 0.21 m ahead
+    of the hip, and the diagonal pairs landed and lifted apart. Scaled (0.5 x 0.68 / 1.47 =
+    0.23), the hind legs land under their hips. The paper allows the setpoint to "depend on
+    the leg and its intended function"; identical legs keep the paper's single ratio.
+    """
+    reach = [attainable_ratio(tables, leg, direction) for leg in legs]
+    best = max((r for r in reach if math.isfinite(r)), default=math.nan)
+    # Legs within rounding of the best (identical legs differ in the 14th digit) keep the ratio.
+    return [
+        ratio * r / best
+        if math.isfinite(r) and math.isfinite(best) and 0 < r < best * (1 - 1e-9)
+        else ratio
+        for r in reach
+    ]
 
 
 def chebyshev_radius(vertices: FloatArray, point: FloatArray) -> float:

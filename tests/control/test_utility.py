@@ -220,13 +220,52 @@ def test_hind_legs_take_their_own_touchdown_ratio(go1):
     s = UtilityScheduler(robot, tables, Params2(touchdown_ratio_hind=0.3), 0.25)
     for k, leg in enumerate(robot.leg_names):
         r = 0.3 if leg.endswith("H") else 0.5
-        assert s.touchdown_ratio[k] == r
         for d in (FORWARD, BACKWARD):
+            assert s.touchdown_ratio[d][k] == r
             assert s.td_nominal[d][k] == pytest.approx(touchdown_position(tables, leg, r, d))
     lf, lh = robot.leg_names.index("LF"), robot.leg_names.index("LH")
     assert s.td_nominal[FORWARD][lh] < s.td_nominal[FORWARD][lf]  # less braking asked: further back
     same = UtilityScheduler(robot, tables, Params2(), 0.25)
     assert same.td_nominal[FORWARD][lh] == pytest.approx(same.td_nominal[FORWARD][lf])
+
+
+def test_a_leg_that_brakes_less_takes_the_ratio_scaled_by_its_reach():
+    """anymal_c's knee-forward hind legs reach a brake/propel ratio of 0.68 (the fore legs
+    1.47) over the half of the sweep a forward stance starts from: their setpoint is the
+    paper's ratio times 0.68 / 1.47, and they land just behind the hip, not 0.21 m ahead.
+    Moving backward the roles swap. Identical legs (go1) keep the ratio itself."""
+    from fistool.fis.utility import (
+        attainable_ratio,
+        brake_propel_ratio,
+        leg_touchdown_ratios,
+        touchdown_position,
+    )
+
+    robot = load_robot("anymal_c")
+    tables = precompute(robot, FISParams(n_nodes=30, hip_height_m=robot.hip_height_m))
+    names = robot.leg_names
+    for d, strong, weak in ((FORWARD, "LF", "LH"), (BACKWARD, "LH", "LF")):
+        # The reach is the profile's largest finite value over the stance's starting half.
+        l = tables.leg_index(weak)
+        x, r = tables.x[l], brake_propel_ratio(tables, d)[l]
+        half = x >= x.mean() if d == FORWARD else x <= x.mean()
+        assert attainable_ratio(tables, weak, d) == pytest.approx(r[half].max())
+        reach = {leg: attainable_ratio(tables, leg, d) for leg in names}
+        assert reach[weak] < 1 < reach[strong]
+        ratios = dict(zip(names, leg_touchdown_ratios(tables, names, 0.5, d), strict=True))
+        assert ratios[strong] == 0.5
+        assert ratios[weak] == pytest.approx(0.5 * reach[weak] / reach[strong])
+        assert 0.2 < ratios[weak] < 0.3
+        s = UtilityScheduler(robot, tables, Params2(), 0.25)
+        k = names.index(weak)
+        assert s.td_nominal[d][k] == pytest.approx(
+            touchdown_position(tables, weak, ratios[weak], d)
+        )
+        assert abs(s.td_nominal[d][k]) < 0.06  # under the hip, not at 87 % of the range
+        assert abs(touchdown_position(tables, weak, 0.5, d)) > 0.2
+    go1 = load_robot("go1")
+    t1 = precompute(go1, FISParams(n_nodes=30, hip_height_m=go1.hip_height_m))
+    assert leg_touchdown_ratios(t1, go1.leg_names, 0.5) == [0.5] * 4
 
 
 def test_push_recovery_moves_the_foot_to_make_the_impulse_feasible(go1):

@@ -27,9 +27,11 @@ stance so far; gain 1 cancels the miss in one step), within ``[0, (1 + U_bar) / 
 the support left would trail the CoM (k lifts sooner), down when it would lead (k waits). It
 moves up only for the most spent support (no stance leg outside k's partners has a lower U): a
 fresher pair lifting first leaves the spent one to carry the swing. Partners are one support:
-a partner of a leg that has just lifted follows it past layer 2, which decided for both (with
+a partner of a leg that has just lifted follows it past layer 2, which decided for both; and a
+leg whose ``U_bar`` the term raised passes layer 2 too (holding it on U* lets the body run on
+past the support it would leave: go1's injured-leg runs rolled 0.45 rad that way). With
 ``attitude_gain = 0`` layer 2 judges each leg alone, as in the paper, and may hold a diagonal
-partner: the "half-trot" of Fig. 5).
+partner: the "half-trot" of Fig. 5.
 
 Why: without the term the onset rule has no preferred phase between legs, only bounds. A
 trot's diagonal pairs drift until the neighbour rule holds one pair, and lock one swing apart
@@ -39,8 +41,10 @@ From a square stance, where all four feet lose utility together, it lifts the fi
 pair early, before the pair left trails the CoM.
 
 Touchdown (Sec. III-A): the foot x (relative to the hip) where the braking/propelling ratio of
-the FIS equals ``touchdown_ratio`` (forward-movement FIS when the body moves forward over its
-feet, backward-movement FIS when backward; switched online with hysteresis). The FIS time scale
+the FIS equals the leg's setpoint (forward-movement FIS when the body moves forward over its
+feet, backward-movement FIS when backward; switched online with hysteresis): ``touchdown_ratio``
+for the legs that reach the robot's highest ratio, scaled by its own reach for a leg that
+brakes less (:func:`fistool.fis.utility.leg_touchdown_ratios`). The FIS time scale
 ``dt = delta / v`` uses the body's speed relative to its stance feet (leg kinematics only), so
 it holds on ground, on a treadmill and on a split walkway alike.
 

@@ -319,11 +319,10 @@ def _liftoffs_tick(
         # treadmill: layer 2 held the injured leg's diagonal partner through the injured leg's
         # swing, let it go when that leg touched down, and the body rolled 0.45 rad over the
         # diagonal left (|roll| p95 0.25 rad, 0.13 with this rule).
-        if ub > u_bar:
-            joined = True
+        sooner = ub > u_bar
         if not U[k] < ub:
             rule[k] = RULE_UTILITY_HIGH
-        elif not (Us[k] < par["us_bar"] or joined):
+        elif not (Us[k] < par["us_bar"] or joined or sooner):
             rule[k] = RULE_MARGINAL_HIGH
         elif busy:
             rule[k] = RULE_NEIGHBOUR

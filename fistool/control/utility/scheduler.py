@@ -32,7 +32,7 @@ from fistool.fis.query import FISQuery
 from fistool.fis.sets import BACKWARD, FORWARD
 from fistool.fis.tables import FISTables
 from fistool.fis.threshold import marginal_utility_band
-from fistool.fis.utility import touchdown_position
+from fistool.fis.utility import leg_touchdown_ratios, touchdown_position
 from fistool.records import Field, RecordLayout, prefixed
 from fistool.robot.model import RobotModel
 
@@ -79,18 +79,25 @@ class UtilityScheduler:
         self.margin_x = p.workspace_margin_frac * (self.x_max - self.x_min)
         hip_x = [float(leg.hip_base[0]) for leg in robot.legs]
         mid_x = sum(hip_x) / len(hip_x)
+        # (2, n): each leg's brake/propel setpoint per sweep direction (the paper's ratio,
+        # scaled by what the leg can reach: :func:`leg_touchdown_ratios`), and the nominal
+        # touchdown x it gives, m relative to the hip.
         self.touchdown_ratio = [
-            p.touchdown_ratio_hind
-            if x < mid_x and p.touchdown_ratio_hind is not None
-            else p.touchdown_ratio
-            for x in hip_x
+            [
+                p.touchdown_ratio_hind if x < mid_x and p.touchdown_ratio_hind is not None else r
+                for x, r in zip(
+                    hip_x,
+                    leg_touchdown_ratios(tables, robot.leg_names, p.touchdown_ratio, d),
+                    strict=True,
+                )
+            ]
+            for d in (FORWARD, BACKWARD)
         ]
-        # (2, n): nominal touchdown x per sweep direction and leg, m relative to the hip.
         self.td_nominal = np.array(
             [
                 [
                     touchdown_position(tables, leg, r, d)
-                    for leg, r in zip(robot.leg_names, self.touchdown_ratio, strict=True)
+                    for leg, r in zip(robot.leg_names, self.touchdown_ratio[d], strict=True)
                 ]
                 for d in (FORWARD, BACKWARD)
             ]
