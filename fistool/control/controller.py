@@ -30,6 +30,7 @@ from fistool.control.gait import (
 from fistool.control.kinematics import Kinematics
 from fistool.control.params import ControllerParams
 from fistool.control.state import STANCE, SWING, Command, RobotState, yaw_of
+from fistool.control.support import support_sway
 from fistool.control.swing import swing_reference
 from fistool.control.utility import UtilityScheduler
 from fistool.records import Field, RecordLayout, per_leg, prefixed
@@ -174,6 +175,13 @@ def term_fields(
         Field("qp_iterations", "", "balance QP iterations this tick", "int"),
         Field("qp_solved", "", "1 if the balance QP solved this tick", "int"),
         Field("qp_failures", "", "balance QP failures so far", "int"),
+        Field(
+            "sway_m",
+            "m",
+            "shift of the body's position aim that puts the CoM inside the support the next "
+            "lift-off leaves, world x, y",
+            count=2,
+        ),
         *prefixed("gait", sched_gait),
     ]
 
@@ -225,6 +233,12 @@ class Controller:
             2 * self.p.swing_damping_ratio * np.sqrt(self.kp_swing * m) for m in leg_mass
         ]
         self.base_height = float(robot.q_standing[2])
+        frac = self.p.balance.support_margin_frac
+        half_width = float(
+            np.mean([abs(leg.hip_base[1] + leg.foot_offset_y) for leg in robot.legs])
+        )
+        self.support_margin_m = None if frac is None else frac * half_width
+        self.sway = np.zeros(2)
         self.Ig = self._centroidal_inertia()
         self.surface_vel = np.zeros(3)
         self.alpha_surface = 1 - np.exp(-2 * np.pi * self.p.surface_filter_hz * self.dt)
@@ -319,6 +333,8 @@ class Controller:
                     st.target = np.array([*kin.foot_pos[k, :2], st.liftoff_pos[2]])
 
         stance_mask = tuple(st.mode == STANCE for st in self.legs)
+        if self.support_margin_m is not None:
+            self._update_sway(ctx)
         wrench = self._body_wrench(s, v_cmd, cmd, stance_mask)
         gravity = kin.gravity
         if any(stance_mask):
@@ -361,6 +377,21 @@ class Controller:
         self._wrench, self._forces, self._t = wrench, forces, t
         return tau
 
+    def _update_sway(self, ctx: GaitContext) -> None:
+        """Sway ahead of the next lift-off (:mod:`fistool.control.support`): while more feet are
+        down than that lift will leave, aim the CoM a margin inside the support it leaves
+        (none if that is two feet or fewer, a trot's diagonal); hold the aim while no more
+        are down (the support left cannot move the CoM sideways without rolling the body)."""
+        nxt = self.scheduler.next_support(ctx)
+        if nxt is None:
+            return
+        down = sum(st.mode == STANCE and st.landed for st in self.legs)
+        if down > int(nxt.sum()) and self._ref_xy is not None:
+            # Where the position reference puts the CoM, and the shift that takes it inside.
+            aim = self.kin.com.copy()
+            aim[:2] += self._ref_xy - ctx.state.base_pos[:2]
+            self.sway[:] = support_sway(nxt, self.kin.foot_pos, aim, self.support_margin_m)
+
     def _body_wrench(
         self, s: RobotState, v_cmd: FloatArray, cmd: Command, stance: tuple[bool, ...]
     ) -> FloatArray:
@@ -384,6 +415,9 @@ class Controller:
             ex, ey = ex * f, ey * f
             rx, ry = px + ex, py + ey
         self._ref_xy[:] = (rx, ry)
+        if self.support_margin_m is not None:
+            sx, sy = self.sway.tolist()
+            ex, ey = ex + sx, ey + sy
         alpha = np.empty(3)
         wrench = np.empty(6)
         self._ref_yaw = _body_accelerations(
@@ -416,7 +450,14 @@ class Controller:
         self._c_body = np.concatenate(
             [
                 c(f"{prefix}.{f}")
-                for f in ("wrench_cmd", "surface_vel", "qp_iterations", "qp_solved", "qp_failures")
+                for f in (
+                    "wrench_cmd",
+                    "surface_vel",
+                    "qp_iterations",
+                    "qp_solved",
+                    "qp_failures",
+                    "sway_m",
+                )  # fmt: skip
             ]
         )
         self.scheduler.bind_terms(layout, f"{prefix}.legs", f"{prefix}.gait")
@@ -435,5 +476,6 @@ class Controller:
             qp.last_iterations,
             qp.solved,
             qp.failures,
+            *self.sway.tolist(),
         ]
         self.scheduler.write_terms(v)

@@ -84,6 +84,11 @@ class GaitScheduler(Protocol):
         """``(3,)`` touchdown target of swinging leg ``leg``, world, m (re-planned every tick)."""
         ...
 
+    def next_support(self, ctx: GaitContext) -> NDArray[np.bool_] | None:
+        """``(n,)`` the legs expected to stay down through the next lift-off (after
+        :meth:`liftoffs` this tick), or None if no lift-off is expected."""
+        ...
+
     @staticmethod
     def term_fields() -> tuple[list[Field], list[Field]]:
         """The internals it logs: per-leg fields, then gait-wide ones (see ``fistool.records``)."""
@@ -170,6 +175,9 @@ class StandScheduler:
     def touchdown_target(self, ctx: GaitContext, leg: int) -> FloatArray:
         return ctx.legs[leg].liftoff_pos
 
+    def next_support(self, ctx: GaitContext) -> NDArray[np.bool_] | None:
+        return None
+
     @staticmethod
     def term_fields() -> tuple[list[Field], list[Field]]:
         return [], []
@@ -226,6 +234,18 @@ class ClockedScheduler:
 
     def touchdown_target(self, ctx: GaitContext, leg: int) -> FloatArray:
         return raibert_target(ctx, leg, self.gain, self.max_step_m)
+
+    def next_support(self, ctx: GaitContext) -> NDArray[np.bool_] | None:
+        """The stance legs but those the clock lifts next (every leg whose next lift-off
+        falls within a thousandth of a period of the earliest)."""
+        t = ctx.state.t_s - self.start_s
+        stance = np.array([st.mode == STANCE for st in ctx.legs])
+        if not stance.any():
+            return None
+        x = t / self.period - np.array(self.offsets)
+        nxt = np.floor(x) + 1.0 - x  # periods until each leg's next lift-off
+        nxt[~stance] = np.inf
+        return stance & ~(nxt <= nxt.min() + 1e-3)
 
     @staticmethod
     def term_fields() -> tuple[list[Field], list[Field]]:

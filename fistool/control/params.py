@@ -48,6 +48,10 @@ class BalanceGains:
         fz_min_frac: least normal force of a stance foot, fraction of the weight (keeps a newly
             landed foot pressed down: at 1 % go1's front feet bounced off after touchdown).
         fz_max_frac: largest normal force of one foot, fraction of the weight.
+        support_margin_frac: the body sways ahead of a lift-off so that its CoM lies this far
+            inside the support the lift will leave, when that support has three feet or more
+            (:mod:`fistool.control.support`); a fraction of the stance half-width (the feet's
+            mean lateral distance from the centre line). None: no sway.
         regularization: weight of ``||F||^2`` against the wrench error (normalised by m g).
     """
 
@@ -64,6 +68,7 @@ class BalanceGains:
     friction_pyramid: str = "clipped"
     fz_min_frac: NonNegative = 0.05
     fz_max_frac: Positive = 2.0
+    support_margin_frac: NonNegative | None = 0.2
     regularization: Annotated[float, Bounds(0.0, 1e3)] = 1e-4
 
     def __post_init__(self) -> None:

@@ -162,6 +162,7 @@ def _liftoffs_tick(
     u_bar_k: FloatArray,
     miss: FloatArray,
     rule: NDArray[np.int64],
+    partners: NDArray[np.bool_],
     plants: NDArray[np.bool_],
     swing_dir: NDArray[np.int64],
     lo_cache: FloatArray,
@@ -237,6 +238,7 @@ def _liftoffs_tick(
     ub_max = 0.5 * (1.0 + u_bar) if gain > 0.0 else u_bar  # highest U_bar the term may set
     together = TOGETHER_FRAC * par["swing_time_s"]
     partner = _partners(since_ref, neighbours, together)  # by their last touchdowns
+    partners[:, :] = partner
     swinging = np.empty(n, dtype=np.bool_)
     near = np.empty(n, dtype=np.bool_)
     key = np.empty(n)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import NDArray
 
 from fistool.control.gait import GaitContext
 from fistool.control.params import UtilityParams
@@ -153,6 +154,7 @@ class UtilityScheduler:
         self.u_bar_k = np.full(n, math.nan)  # each leg's U_bar after the attitude term
         self.miss = np.full(n, math.nan)  # support's fore-aft miss of the CoM if it lifted, m
         self.rule = np.full(n, RULE_NONE, dtype=np.int64)
+        self.partners = np.eye(n, dtype=np.bool_)
         self._plants = np.zeros(n, dtype=np.bool_)
         self._swing_dir = np.full(n, -1, dtype=np.int64)
         self._lo_cache = np.full((n, 3), math.nan)
@@ -173,7 +175,7 @@ class UtilityScheduler:
         )  # fmt: skip
         self._dec = Decisions(
             self._since, self.td_x, self.x, self.U, self.Us, self.u_bar_k, self.miss,
-            self.rule, self._plants, self._swing_dir, self._lo_cache, self._rec,
+            self.rule, self.partners, self._plants, self._swing_dir, self._lo_cache, self._rec,
         )  # fmt: skip
         self.notes = self._threshold_notes()
 
@@ -239,6 +241,15 @@ class UtilityScheduler:
             self._out,
         )  # fmt: skip
         return self._out[:n_out].tolist()
+
+    def next_support(self, ctx: GaitContext) -> NDArray[np.bool_] | None:
+        """The landed stance legs but the most spent one (lowest U) and its partners, which
+        lift with it (after :meth:`liftoffs` this tick)."""
+        stance = np.array([st.mode == STANCE and st.landed for st in ctx.legs])
+        u = np.where(stance, self.U, np.inf)
+        if not np.isfinite(u).any():
+            return None
+        return stance & ~self.partners[int(np.argmin(u))]
 
     def plants(self, ctx: GaitContext) -> list[int]:
         """Swinging legs the workspace rule (layer 4) asks to plant now."""

@@ -133,6 +133,7 @@ class Decisions(NamedTuple):
     u_bar_k: FloatArray  # the U_bar each leg lifts at after the attitude term
     miss: FloatArray  # fore-aft miss of the CoM by the support left if the leg lifts, m
     rule: IntArray  # the rule that decided (``rules.RULE_*``)
+    partners: BoolArray  # (n, n) this tick's partners of each leg (``onset._partners``)
     plants: BoolArray  # swinging legs the workspace rule plants now
     swing_dir: IntArray  # sweep direction each swing started with (-1: none yet)
     lo_cache: FloatArray  # (n, 3) where U reaches U_bar: (touchdown x, direction, x)

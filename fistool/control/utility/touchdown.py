@@ -49,6 +49,7 @@ def _touchdown_tick(
     u_bar_k: FloatArray,
     miss: FloatArray,
     rule: NDArray[np.int64],
+    partners: NDArray[np.bool_],
     plants: NDArray[np.bool_],
     swing_dir: NDArray[np.int64],
     lo_cache: FloatArray,
