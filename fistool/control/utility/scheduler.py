@@ -244,12 +244,14 @@ class UtilityScheduler:
 
     def next_support(self, ctx: GaitContext) -> NDArray[np.bool_] | None:
         """The landed stance legs but the most spent one (lowest U) and its partners, which
-        lift with it (after :meth:`liftoffs` this tick)."""
+        lift with it (after :meth:`liftoffs` this tick); None while no leg is near a lift-off
+        (every U above the highest U_bar the attitude term may set: a robot standing still)."""
         stance = np.array([st.mode == STANCE and st.landed for st in ctx.legs])
         u = np.where(stance, self.U, np.inf)
-        if not np.isfinite(u).any():
+        k = int(np.argmin(u))
+        if not u[k] < 0.5 * (1.0 + self.p.utility_threshold):
             return None
-        return stance & ~self.partners[int(np.argmin(u))]
+        return stance & ~self.partners[k]
 
     def plants(self, ctx: GaitContext) -> list[int]:
         """Swinging legs the workspace rule (layer 4) asks to plant now."""
