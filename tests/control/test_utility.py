@@ -98,6 +98,33 @@ def test_standing_still_never_steps(go1):
     assert out == [] and all(u == pytest.approx(1.0) for u in s.U)
 
 
+def test_the_next_support_is_the_stance_less_the_most_spent_leg_and_its_partners(go1):
+    """What the controller sways towards (``next_support``): nothing while every leg is fresh;
+    with LF spent and its diagonal partner landed with it, the other diagonal; with LF's
+    partner landed apart, the three legs but LF."""
+    robot, tables = go1
+    s = UtilityScheduler(robot, tables, Params2(), 0.25)
+    ctx = _settle(s, lambda t: _ctx(robot, np.zeros(4), v=(0.0, 0.0), t=t))[1]
+    assert s.next_support(ctx) is None  # standing: U = 1
+    names = robot.leg_names
+    for since, left in (([0.0, 0.4, 0.4, 0.0], {"RF", "LH"}), ([0.0, 0.4, 0.4, 0.3], None)):
+        s = UtilityScheduler(robot, tables, Params2(), 0.25)
+        s._since[:] = since
+        s.td_x[:] = s.td_nominal[FORWARD][0]
+        x = np.array([-0.15, -0.05, -0.05, -0.12])  # LF the most spent
+        modes = [STANCE] * 4
+
+        def at(t: float, since: list[float] = since) -> GaitContext:
+            return _ctx(robot, x, modes=modes, t=1.0 + t, since=since)
+
+        # One tick of decisions (not settled: the legs would lift), then the support.
+        s.liftoffs(at(0.0))
+        nxt = s.next_support(at(0.0))
+        assert np.argmin(s.U) == names.index("LF")
+        want = left if left is not None else {"RF", "LH", "RH"}
+        assert {names[k] for k in np.flatnonzero(nxt)} == want
+
+
 def test_low_utility_lifts_a_diagonal_pair_never_neighbours(go1):
     robot, tables = go1
     s = UtilityScheduler(robot, tables, Params2(), 0.25)
