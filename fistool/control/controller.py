@@ -378,19 +378,23 @@ class Controller:
         return tau
 
     def _update_sway(self, ctx: GaitContext) -> None:
-        """Sway ahead of the next lift-off (:mod:`fistool.control.support`): while more feet are
-        down than that lift will leave, aim the CoM a margin inside the support it leaves
-        (none if that is two feet or fewer, a trot's diagonal); hold the aim while no more
-        are down (the support left cannot move the CoM sideways without rolling the body)."""
+        """Sway ahead of the next lift-off (:mod:`fistool.control.support`): aim the CoM a
+        margin inside the support that lift will leave, its swinging feet at their touchdown
+        targets; none if that support is two feet or fewer (a trot's diagonal) or no lift-off
+        is expected. The aim is the same through the phase before the lift, so the body moves
+        while more feet are down than it will have."""
         nxt = self.scheduler.next_support(ctx)
-        if nxt is None:
+        if nxt is None or int(nxt.sum()) < 3 or self._ref_xy is None:
+            self.sway[:] = 0.0
             return
-        down = sum(st.mode == STANCE and st.landed for st in self.legs)
-        if down > int(nxt.sum()) and self._ref_xy is not None:
-            # Where the position reference puts the CoM, and the shift that takes it inside.
-            aim = self.kin.com.copy()
-            aim[:2] += self._ref_xy - ctx.state.base_pos[:2]
-            self.sway[:] = support_sway(nxt, self.kin.foot_pos, aim, self.support_margin_m)
+        feet = self.kin.foot_pos.copy()
+        for k, st in enumerate(self.legs):
+            if st.mode == SWING:
+                feet[k, :2] = st.target[:2]
+        # Where the position reference puts the CoM, and the shift that takes it inside.
+        aim = self.kin.com.copy()
+        aim[:2] += self._ref_xy - ctx.state.base_pos[:2]
+        self.sway[:] = support_sway(nxt, feet, aim, self.support_margin_m)
 
     def _body_wrench(
         self, s: RobotState, v_cmd: FloatArray, cmd: Command, stance: tuple[bool, ...]

@@ -85,8 +85,9 @@ class GaitScheduler(Protocol):
         ...
 
     def next_support(self, ctx: GaitContext) -> NDArray[np.bool_] | None:
-        """``(n,)`` the legs expected to stay down through the next lift-off (after
-        :meth:`liftoffs` this tick), or None if no lift-off is expected."""
+        """``(n,)`` the legs that will be down when the next lift-off happens (after
+        :meth:`liftoffs` this tick): every leg but those that lift then, legs in swing now
+        counted as landed; None if no lift-off is expected."""
         ...
 
     @staticmethod
@@ -236,8 +237,8 @@ class ClockedScheduler:
         return raibert_target(ctx, leg, self.gain, self.max_step_m)
 
     def next_support(self, ctx: GaitContext) -> NDArray[np.bool_] | None:
-        """The stance legs but those the clock lifts next (every leg whose next lift-off
-        falls within a thousandth of a period of the earliest)."""
+        """Every leg but the stance legs the clock lifts next (those whose next lift-off falls
+        within a thousandth of a period of the earliest)."""
         t = ctx.state.t_s - self.start_s
         stance = np.array([st.mode == STANCE for st in ctx.legs])
         if not stance.any():
@@ -245,7 +246,7 @@ class ClockedScheduler:
         x = t / self.period - np.array(self.offsets)
         nxt = np.floor(x) + 1.0 - x  # periods until each leg's next lift-off
         nxt[~stance] = np.inf
-        return stance & ~(nxt <= nxt.min() + 1e-3)
+        return ~(nxt <= nxt.min() + 1e-3)
 
     @staticmethod
     def term_fields() -> tuple[list[Field], list[Field]]:

@@ -148,6 +148,24 @@ def test_baseline_walk_steps_every_leg_evenly():
     assert min(steps) >= 3 and max(steps) - min(steps) <= 1  # no bounces counted as steps
 
 
+def test_on_split_walkway_2_the_body_sways_towards_the_board_legs_and_stays_level():
+    """The board legs (left) stand and the belt legs step one at a time, so every lift leaves
+    three feet whose diagonal edge runs under the centre. The body sways left, into each
+    triangle, ahead of the lift (``controller.balance.support_margin_frac``); aimed at the
+    very edge (margin 0) it does not sway, and leans 0.05 rad towards the swinging side."""
+    lean = {}
+    for margin in (0.2, 0.0):
+        sets = ["duration_s=4", f"controller.balance.support_margin_frac={margin}"]
+        summary, sink = _run("split-walkway-2", sets, robot="go1")
+        assert not summary.fell and summary.steps["LF"] == summary.steps["LH"] == 0
+        t = _series(sink, lambda r: r["t"])
+        roll = _series(sink, lambda r: r["base"]["rpy"]["roll"])[t > 2]
+        sway_y = _series(sink, lambda r: r["ctrl"]["sway_m"][1])[t > 2]
+        lean[margin] = (float(roll.mean()), float(sway_y.mean()))
+    assert lean[0.2][1] > 0.01 and abs(lean[0.0][1]) < 1e-3  # it sways left, by 1-2 cm
+    assert lean[0.0][0] > 0.03 and abs(lean[0.2][0]) < 0.5 * lean[0.0][0]
+
+
 def test_utility_controller_walks_in_place_on_a_treadmill():
     sets = [
         "duration_s=6",

@@ -243,15 +243,16 @@ class UtilityScheduler:
         return self._out[:n_out].tolist()
 
     def next_support(self, ctx: GaitContext) -> NDArray[np.bool_] | None:
-        """The landed stance legs but the most spent one (lowest U) and its partners, which
-        lift with it (after :meth:`liftoffs` this tick); None while no leg is near a lift-off
-        (every U above the highest U_bar the attitude term may set: a robot standing still)."""
-        stance = np.array([st.mode == STANCE and st.landed for st in ctx.legs])
-        u = np.where(stance, self.U, np.inf)
+        """Every leg but the most spent stance leg (lowest U) and its partners, which lift
+        with it (after :meth:`liftoffs` this tick; legs in swing now land before it lifts);
+        None while no leg is near a lift-off (every U above the highest U_bar the attitude
+        term may set: a robot standing still)."""
+        stance = np.array([st.mode == STANCE for st in ctx.legs])
+        u = np.where(stance & np.isfinite(self.U), self.U, np.inf)
         k = int(np.argmin(u))
         if not u[k] < 0.5 * (1.0 + self.p.utility_threshold):
             return None
-        return stance & ~self.partners[k]
+        return ~self.partners[k]
 
     def plants(self, ctx: GaitContext) -> list[int]:
         """Swinging legs the workspace rule (layer 4) asks to plant now."""
