@@ -112,14 +112,10 @@ def test_the_next_support_is_the_stance_less_the_most_spent_leg_and_its_partners
         s._since[:] = since
         s.td_x[:] = s.td_nominal[FORWARD][0]
         x = np.array([-0.15, -0.05, -0.05, -0.12])  # LF the most spent
-        modes = [STANCE] * 4
-
-        def at(t: float, since: list[float] = since) -> GaitContext:
-            return _ctx(robot, x, modes=modes, t=1.0 + t, since=since)
-
         # One tick of decisions (not settled: the legs would lift), then the support.
-        s.liftoffs(at(0.0))
-        nxt = s.next_support(at(0.0))
+        ctx = _ctx(robot, x, t=1.0, since=since)
+        s.liftoffs(ctx)
+        nxt = s.next_support(ctx)
         assert np.argmin(s.U) == names.index("LF")
         want = left if left is not None else {"RF", "LH", "RH"}
         assert {names[k] for k in np.flatnonzero(nxt)} == want
