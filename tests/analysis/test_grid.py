@@ -177,8 +177,9 @@ def test_the_shipped_grids_expand_to_their_documented_runs() -> None:
         + ["mu0.6-go1-areas", "mu0.8-go1-areas"]
         + [f"mu{m}-anymal_c" for m in (0.6, 0.7, 0.8)]
     )
+    # Only the paper's onset rule (the ablation) is expected to give three beats anywhere.
     three_beat = {r.name for r in plan.runs if any("three-beat" in e for e in r.expect)}
-    assert three_beat == {"mu0.6-go1-paper-onset"}
+    assert three_beat == {"mu0.6-go1-paper-onset", "mu0.7-go1-paper-onset"}
     assert {r.name for r in plan.runs if "controller.utility.attitude_gain=0.0" in r.set} == {
         "mu0.6-go1-paper-onset",
         "mu0.7-go1-paper-onset",
