@@ -22,28 +22,14 @@ FloatArray = NDArray[np.float64]
 
 
 @numba.njit(cache=True)
-def _hull(xs: FloatArray, ys: FloatArray, m: int, hx: FloatArray, hy: FloatArray) -> int:
-    """Convex hull of the first ``m`` points (sorted in place), counter-clockwise into
-    ``hx, hy`` (``2 m + 1`` long); returns its vertex count (monotone chain)."""
-    for i in range(1, m):  # insertion sort by x, then y: a handful of feet
-        j = i
-        while j > 0 and (xs[j] < xs[j - 1] or (xs[j] == xs[j - 1] and ys[j] < ys[j - 1])):
-            xs[j], xs[j - 1] = xs[j - 1], xs[j]
-            ys[j], ys[j - 1] = ys[j - 1], ys[j]
-            j -= 1
-    k = 0
-    for i in range(m):
-        while (
-            k >= 2
-            and (hx[k - 1] - hx[k - 2]) * (ys[i] - hy[k - 2])
-            - (hy[k - 1] - hy[k - 2]) * (xs[i] - hx[k - 2])
-            <= 0.0
-        ):
-            k -= 1
-        hx[k], hy[k] = xs[i], ys[i]
-        k += 1
-    lo = k + 1
-    for i in range(m - 2, -1, -1):
+def _chain(
+    xs: FloatArray, ys: FloatArray, start: int, stop: int, step: int,
+    hx: FloatArray, hy: FloatArray, k: int, lo: int,
+) -> int:  # fmt: skip
+    """One pass of the monotone chain over ``range(start, stop, step)``: appends to the hull
+    ``hx[:k], hy[:k]``, dropping points that do not turn counter-clockwise (never below
+    ``lo`` points); returns the new length."""
+    for i in range(start, stop, step):
         while (
             k >= lo
             and (hx[k - 1] - hx[k - 2]) * (ys[i] - hy[k - 2])
@@ -53,6 +39,21 @@ def _hull(xs: FloatArray, ys: FloatArray, m: int, hx: FloatArray, hy: FloatArray
             k -= 1
         hx[k], hy[k] = xs[i], ys[i]
         k += 1
+    return k
+
+
+@numba.njit(cache=True)
+def _hull(xs: FloatArray, ys: FloatArray, m: int, hx: FloatArray, hy: FloatArray) -> int:
+    """Convex hull of the first ``m`` points (sorted in place), counter-clockwise into
+    ``hx, hy`` (``2 m + 1`` long); returns its vertex count (monotone chain)."""
+    for i in range(1, m):  # insertion sort by x, then y: a handful of feet
+        j = i
+        while j > 0 and (xs[j] < xs[j - 1] or (xs[j] == xs[j - 1] and ys[j] < ys[j - 1])):
+            xs[j], xs[j - 1] = xs[j - 1], xs[j]
+            ys[j], ys[j - 1] = ys[j - 1], ys[j]
+            j -= 1
+    k = _chain(xs, ys, 0, m, 1, hx, hy, 0, 2)  # lower hull
+    k = _chain(xs, ys, m - 2, -1, -1, hx, hy, k, k + 1)  # upper hull
     return max(k - 1, 1)
 
 
