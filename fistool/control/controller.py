@@ -234,10 +234,7 @@ class Controller:
         ]
         self.base_height = float(robot.q_standing[2])
         frac = self.p.balance.support_margin_frac
-        half_width = float(
-            np.mean([abs(leg.hip_base[1] + leg.foot_offset_y) for leg in robot.legs])
-        )
-        self.support_margin_m = None if frac is None else frac * half_width
+        self.support_margin_m = None if frac is None else frac * robot.stance_half_width_m
         self.sway = np.zeros(2)
         self.Ig = self._centroidal_inertia()
         self.surface_vel = np.zeros(3)

@@ -72,6 +72,11 @@ class RobotModel:
     def leg_names(self) -> tuple[str, ...]:
         return tuple(l.name for l in self.legs)
 
+    @property
+    def stance_half_width_m(self) -> float:
+        """The standing feet's mean lateral distance from the body's centre line, m."""
+        return sum(abs(l.hip_base[1] + l.foot_offset_y) for l in self.legs) / len(self.legs)
+
 
 def _resolve(name_or_path: str | Path) -> tuple[str, Path, Path | None, RobotOverride]:
     s = str(name_or_path)

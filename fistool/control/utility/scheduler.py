@@ -108,7 +108,7 @@ class UtilityScheduler:
         for k, js in enumerate(nb):
             self.neighbours[k, : len(js)] = js
         lateral = [leg.hip_base[1] + leg.foot_offset_y for leg in robot.legs]
-        self.half_width = sum(abs(y) for y in lateral) / n
+        self.half_width = robot.stance_half_width_m
         self.side = np.array([1.0 if y >= 0 else -1.0 for y in lateral])
         self.off_y = np.array([leg.foot_offset_y for leg in robot.legs])
         self.mass = robot.mass_kg
