@@ -81,6 +81,14 @@ def push_ratio(tables: FISTables) -> FloatArray:
     return _ratio(tables.volume_neg[FORWARD], tables.volume_pos[BACKWARD])
 
 
+def _start_half(tables: FISTables, l: int, d: int) -> NDArray[np.bool_]:
+    """``(N,)`` the nodes of table leg ``l`` in the half of its sweep a stance in direction
+    ``d`` starts from (the front half moving forward, the rear half backward)."""
+    x = tables.x[l]
+    mid = 0.5 * (float(x[0]) + float(x[-1]))
+    return x >= mid if d == FORWARD else x <= mid
+
+
 def touchdown_position(
     tables: FISTables, leg: str, ratio: float = 0.9, direction: str | int = "forward"
 ) -> float:
@@ -98,11 +106,9 @@ def touchdown_position(
         raise ParameterError("ratio", ratio, "a trade-off ratio > 0")
     l = tables.leg_index(leg)
     d = direction_index(direction)
-    x = tables.x[l]
-    mid = 0.5 * (float(x[0]) + float(x[-1]))
-    keep = x >= mid if d == FORWARD else x <= mid
+    keep = _start_half(tables, l, d)
     r = brake_propel_ratio(tables, d)[l][keep]
-    x = x[keep]
+    x = tables.x[l][keep]
     g = np.where(np.isfinite(r), r, 1e12) - ratio
     cross = np.flatnonzero(np.sign(g[:-1]) * np.sign(g[1:]) <= 0)
     if len(cross) == 0:
@@ -119,9 +125,7 @@ def attainable_ratio(tables: FISTables, leg: str, direction: str | int = "forwar
     starts from (see :func:`touchdown_position`); NaN if none is finite."""
     l = tables.leg_index(leg)
     d = direction_index(direction)
-    x = tables.x[l]
-    mid = 0.5 * (float(x[0]) + float(x[-1]))
-    r = brake_propel_ratio(tables, d)[l][x >= mid if d == FORWARD else x <= mid]
+    r = brake_propel_ratio(tables, d)[l][_start_half(tables, l, d)]
     r = r[np.isfinite(r)]
     return float(r.max()) if len(r) else math.nan
 
