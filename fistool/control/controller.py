@@ -378,10 +378,15 @@ class Controller:
         """Sway ahead of the next lift-off (:mod:`fistool.control.support`): aim the CoM a
         margin inside the support that lift will leave, its swinging feet at their touchdown
         targets; none if that support is two feet or fewer (a trot's diagonal) or no lift-off
-        is expected. The aim is the same through the phase before the lift, so the body moves
-        while more feet are down than it will have."""
+        is expected. The aim is held while fewer feet are down than that support has (a
+        diagonal pair cannot move the CoM sideways without rolling the body)."""
         nxt = self.scheduler.next_support(ctx)
-        if nxt is None or int(nxt.sum()) < 3 or self._ref_xy is None:
+        if nxt is None or self._ref_xy is None:
+            self.sway[:] = 0.0
+            return
+        if sum(st.mode == STANCE and st.landed for st in self.legs) < int(nxt.sum()):
+            return  # fewer feet down than that support: they cannot move the CoM; hold
+        if int(nxt.sum()) < 3:
             self.sway[:] = 0.0
             return
         feet = self.kin.foot_pos.copy()
