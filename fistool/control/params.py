@@ -134,6 +134,12 @@ class UtilityParams:
             leg's ``U_bar`` moves by this times the fore-aft distance (m) by which the support
             left would miss the CoM at mid-swing, in units of the leg's own U per metre of
             stance (1 cancels the miss in one step; 0 is the paper's onset rule).
+        capture_step: swing onset's layer 0 (:func:`fistool.control.utility.onset._capture_leg`):
+            when the capture point of the body's velocity error leaves the stance feet's hull,
+            the leg that can catch the body lifts at once, whatever its U (the paper keeps
+            onset as it is and notes it "can be adjusted according to insights from the FIS";
+            standing still, a sideways push moves no foot along its sweep, U stays at 1, and
+            go1 rolled over a 1 N s/kg push on four planted feet). False: the paper's onset.
         recovery: place feet by the push-recovery rule (else nominal touchdown only).
         recovery_margin_frac: required distance of the recovery impulse inside the FIS, as a
             fraction of the weight impulse ``m g T_h``.
@@ -161,6 +167,7 @@ class UtilityParams:
     min_speed_mps: Positive = 0.05
     direction_hysteresis_mps: NonNegative = 0.15
     speed_filter_hz: Positive = 0.5
+    capture_step: bool = True
     recovery: bool = True
     recovery_margin_frac: NonNegative = 0.05
     max_horizon_s: Annotated[float, Bounds(0.0, 10.0, low_open=True)] = 0.6

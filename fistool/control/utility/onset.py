@@ -9,7 +9,10 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from fistool.control.support import _hull
 from fistool.control.utility.rules import (
+    GRAVITY,
+    RULE_CAPTURE,
     RULE_MARGINAL_HIGH,
     RULE_NEIGHBOUR,
     RULE_SWING,
@@ -83,6 +86,61 @@ def _support_miss(
     if s_hi < s_lo or (s_lo <= 0.0 <= s_hi):
         return 0.0
     return -s_hi if s_hi < 0.0 else -s_lo
+
+
+@numba.njit(cache=True)
+def _capture_leg(
+    stance: NDArray[np.bool_],
+    foot_pos: FloatArray,
+    com: FloatArray,
+    v_err: FloatArray,
+    omega: float,
+    busy: NDArray[np.bool_],
+) -> int:
+    """The stance leg to step with because the capture point has left the support, or -1.
+
+    The capture point ``com + v_err / omega`` (``v_err`` the body's horizontal velocity over
+    the ground less the command, world; ``omega = sqrt(g / h)``) is where the CoP must lie for
+    the body to come to rest over it (the linear inverted pendulum); outside the hull of the
+    stance feet no force the stance legs can give stops the body, and only a step can (Pratt
+    et al., the paper's [39]). The leg: of the two feet on the hull edge the capture point lies
+    farthest beyond, the one nearest to it whose neighbours are in stance (``busy`` false).
+    Fewer than three stance feet make no polygon (a trot's diagonal, which the gait itself
+    replaces within a swing): -1."""
+    n = foot_pos.shape[0]
+    xs, ys = np.empty(n), np.empty(n)
+    m = 0
+    for i in range(n):
+        if stance[i]:
+            xs[m], ys[m] = foot_pos[i, 0], foot_pos[i, 1]
+            m += 1
+    if m < 3:
+        return -1
+    hx, hy = np.empty(2 * m + 1), np.empty(2 * m + 1)
+    nv = _hull(xs, ys, m, hx, hy)
+    if nv < 3:
+        return -1
+    px, py = com[0] + v_err[0] / omega, com[1] + v_err[1] / omega
+    worst, edge = 0.0, -1
+    for i in range(nv):
+        j = (i + 1) % nv
+        ux, uy = hx[j] - hx[i], hy[j] - hy[i]
+        ll = math.hypot(ux, uy)
+        if ll == 0.0:
+            continue
+        out = (uy * (px - hx[i]) - ux * (py - hy[i])) / ll  # > 0: beyond this edge (ccw hull)
+        if out > worst:
+            worst, edge = out, i
+    if edge < 0:
+        return -1
+    best, best_d = -1, math.inf
+    for v in (edge, (edge + 1) % nv):
+        for k in range(n):
+            if stance[k] and not busy[k] and foot_pos[k, 0] == hx[v] and foot_pos[k, 1] == hy[v]:
+                d = math.hypot(hx[v] - px, hy[v] - py)
+                if d < best_d:
+                    best, best_d = k, d
+    return best
 
 
 @numba.njit(cache=True)
@@ -175,6 +233,7 @@ def _liftoffs_tick(
     hip_pos: FloatArray,
     base_vel: FloatArray,
     surface_vel: FloatArray,
+    v_cmd: FloatArray,
     swing: NDArray[np.bool_],
     landed: NDArray[np.bool_],
     since_s: FloatArray,
@@ -263,7 +322,42 @@ def _liftoffs_tick(
             else:
                 break
     n_out = 0
+    if par["capture_step"]:
+        # Layer 0: a capture point outside the support lifts the leg that can catch the body.
+        # Busy: a neighbour swings, or the leg landed within half a swing (it has to carry
+        # the body it was placed to catch: re-lifted at once, go1's catching foot left the
+        # ground again and the body rolled over).
+        busy0 = np.zeros(n, dtype=np.bool_)
+        for k in range(n):
+            if t - since_s[k] < 0.5 * par["swing_time_s"]:
+                busy0[k] = True
+            for j in neighbours[k]:
+                if j >= 0 and swinging[j]:
+                    busy0[k] = True
+        v_err = np.empty(2)
+        v_err[0] = base_vel[0] - surface_vel[0] - v_cmd[0]
+        v_err[1] = base_vel[1] - surface_vel[1] - v_cmd[1]
+        omega = math.sqrt(GRAVITY / par["hip_height_m"])
+        k0 = _capture_leg(stance, foot_pos, com, v_err, omega, busy0)
+        if k0 >= 0:
+            # With its partners, as one support (from a square stance: its diagonal).
+            for k in range(n):
+                if (k == k0 or partner[k0, k]) and stance[k] and not busy0[k]:
+                    rule[k] = RULE_CAPTURE
+                    u_bar_k[k], miss[k] = math.nan, math.nan
+                    out[n_out] = k
+                    n_out += 1
+                    swinging[k] = True
+                    stance[k] = False
+                    mask[tl[k]] = False
+    n_cap = n_out
     for k in order:
+        captured = False
+        for i in range(n_cap):
+            if out[i] == k:
+                captured = True
+        if captured:
+            continue
         if not stance[k]:
             rule[k] = RULE_SWING
             u_bar_k[k], miss[k] = math.nan, math.nan

@@ -20,6 +20,7 @@ RULE_NONE, RULE_UTILITY_HIGH, RULE_MARGINAL_HIGH, RULE_NEIGHBOUR, RULE_SWING, RU
     range(6)
 )
 RULE_YIELD = 6
+RULE_CAPTURE = 7
 RULE_NAMES = (
     "none",
     "utility above threshold",
@@ -28,6 +29,7 @@ RULE_NAMES = (
     "lift-off",
     "workspace limit",
     "lift-off: marginal utility held every spent leg",
+    "lift-off: capture point outside the support",
 )
 
 

@@ -143,6 +143,7 @@ class UtilityScheduler:
             mass_kg=self.mass,
             hip_height_m=self.h,
             attitude_gain=p.attitude_gain,
+            capture_step=bool(p.capture_step),
         )
         # State.
         self._st = new_state(FORWARD)
@@ -237,7 +238,7 @@ class UtilityScheduler:
         n_out = _liftoffs_tick(
             *self._ut, *self._legs, self._prm, self._st, *self._dec,
             s.t_s, kin.R, kin.com, kin.foot_pos, kin.hip_pos, s.base_lin_vel, ctx.surface_vel,
-            swing, landed, since,
+            ctx.v_cmd_world, swing, landed, since,
             self._out,
         )  # fmt: skip
         return self._out[:n_out].tolist()

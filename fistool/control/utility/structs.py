@@ -47,6 +47,7 @@ TICK_PARAMS = np.dtype(
         ("mass_kg", np.float64),
         ("hip_height_m", np.float64),
         ("attitude_gain", np.float64),  # the attitude term's gain (0: off)
+        ("capture_step", np.bool_),  # layer 0: step when the capture point leaves the support
     ]
 )
 
@@ -150,6 +151,7 @@ class Tick(NamedTuple):
     hip_pos: FloatArray  # (n, 3)
     base_vel: FloatArray  # (3,)
     surface_vel: FloatArray  # (3,) low-passed velocity of the ground under the stance feet
+    v_cmd: FloatArray  # (3,) commanded velocity over the ground
     swing: BoolArray  # (n,) legs in swing
     landed: BoolArray  # (n,) stance legs whose foot has found the ground
     since_s: FloatArray  # (n,) when each leg's mode began, s
