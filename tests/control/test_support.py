@@ -102,3 +102,44 @@ def test_the_walk_sways_into_the_support_its_next_lift_leaves():
         )
         # and it leans away from LH: forward and to the right of the centre.
         assert c.sway[0] > 0 and c.sway[1] < 0
+
+
+def test_capture_leg_steps_with_a_foot_of_the_edge_the_capture_point_has_crossed():
+    """Against qhull: the capture point outside the hull names a foot of the facet it lies
+    farthest beyond (the one nearest to it that may lift); inside it, or with two feet, none."""
+    from fistool.control.utility.onset import _capture_leg
+
+    rng = np.random.default_rng(7)
+    outside = 0
+    for _ in range(400):
+        n = int(rng.integers(3, 7))
+        feet, com = rng.normal(size=(n, 3)), rng.normal(size=3) * 0.5
+        v_err, omega = rng.normal(size=2), float(rng.uniform(3.0, 8.0))
+        stance = np.ones(n, dtype=bool)
+        busy = rng.random(n) < 0.3
+        k = _capture_leg(stance, feet, com, v_err, omega, busy)
+        hull = ConvexHull(feet[:, :2])
+        xi = com[:2] + v_err / omega
+        beyond = hull.equations[:, :2] @ xi + hull.equations[:, 2]  # > 0: outside that facet
+        if beyond.max() <= 1e-12:
+            assert k == -1
+            continue
+        outside += 1
+        ends = hull.simplices[int(np.argmax(beyond))]
+        free = [j for j in ends if not busy[j]]
+        if not free:
+            assert k == -1
+            continue
+        near = min(free, key=lambda j: np.hypot(*(feet[j, :2] - xi)))
+        assert k == near
+    assert outside > 100
+    two = np.array([True, True, False, False])
+    feet = np.array([[0.2, 0.1, 0], [-0.2, -0.1, 0], [0.2, -0.1, 0], [-0.2, 0.1, 0]], float)
+    far = np.array([5.0, 5.0])
+    assert _capture_leg(two, feet, np.zeros(3), far, 6.0, np.zeros(4, bool)) == -1
+    # The square's left edge (LF, LH at +y): a push to the left names its foot nearer the point.
+    four = np.ones(4, dtype=bool)
+    k = _capture_leg(four, feet, np.array([0.05, 0.0, 0.3]), np.array([0.0, 1.2]), 6.0,
+                     np.zeros(4, bool))  # fmt: skip
+    assert k == 3 or k == 0
+    assert feet[k, 1] > 0

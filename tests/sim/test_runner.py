@@ -166,6 +166,22 @@ def test_on_split_walkway_2_the_body_sways_towards_the_board_legs_and_stays_leve
     assert lean[0.0][0] > 0.03 and abs(lean[0.2][0]) < 0.5 * lean[0.0][0]
 
 
+def test_a_sideways_push_on_a_standing_robot_is_caught_by_a_step():
+    """Standing still, a sideways push moves no foot along its sweep, so U stays at 1 and no
+    utility layer lifts a leg: go1 rolls over a 1 N s/kg push on four planted feet. Layer 0
+    (the capture point outside the support) steps the legs that catch it."""
+    push = "pushes=[{t_s=1.0, direction_deg=90, impulse_Ns_per_kg=1.0, duration_s=0.1}]"
+    out = {}
+    for on in (True, False):
+        sets = ["duration_s=3", push, f"controller.utility.capture_step={str(on).lower()}"]
+        summary, sink = _run("push-standing", sets, robot="go1")
+        rule = _series(sink, lambda r: [r["ctrl"]["legs"][k]["rule"] for k in ("LF", "LH")])
+        out[on] = summary.fell, sum(summary.steps.values()), bool((rule == 7).any())
+    assert out[False] == (True, 0, False)
+    fell, steps, captured = out[True]
+    assert not fell and steps >= 2 and captured
+
+
 def test_utility_controller_walks_in_place_on_a_treadmill():
     sets = [
         "duration_s=6",
