@@ -36,6 +36,9 @@ from fistool.control.utility import UtilityScheduler
 from fistool.records import Field, RecordLayout, per_leg, prefixed
 from fistool.robot.model import RobotModel
 
+#: The pitch integral (``BalanceGains.ki_pitch``) asks at most what the PD asks at this error.
+PITCH_INTEGRAL_LIMIT_RAD = 0.05
+
 FloatArray = NDArray[np.float64]
 
 
@@ -106,6 +109,8 @@ def _body_accelerations(
     kp_att: float,
     kd_att: float,
     mass: float,
+    ki_pitch: float,
+    pitch_int: FloatArray,
     wrench: FloatArray,
     alpha: FloatArray,
 ) -> float:
@@ -143,6 +148,15 @@ def _body_accelerations(
     alpha[0] = kp_att * e0 - kd_att * omega[0]
     alpha[1] = kp_att * e1 - kd_att * omega[1]
     alpha[2] = kp_att * e2 + kd_att * (yaw_rate_cmd - omega[2])
+    if ki_pitch > 0.0:
+        # Pitch about the heading's lateral axis, integrated; clamped where it alone would ask
+        # what the PD asks at PITCH_INTEGRAL_LIMIT_RAD.
+        ep = -sn * e0 + c * e1
+        lim = kp_att * PITCH_INTEGRAL_LIMIT_RAD / ki_pitch
+        pitch_int[0] = min(max(pitch_int[0] + ep * dt, -lim), lim)
+        a = ki_pitch * pitch_int[0]
+        alpha[0] -= sn * a
+        alpha[1] += c * a
     wrench[0] = mass * ax
     wrench[1] = mass * ay
     wrench[2] = mass * (az + GRAVITY)
@@ -236,6 +250,7 @@ class Controller:
         frac = self.p.balance.support_margin_frac
         self.support_margin_m = None if frac is None else frac * robot.stance_half_width_m
         self.sway = np.zeros(2)
+        self._pitch_int = np.zeros(1)  # integral of the pitch error, rad s
         self.Ig = self._centroidal_inertia()
         self.surface_vel = np.zeros(3)
         self.alpha_surface = 1 - np.exp(-2 * np.pi * self.p.surface_filter_hz * self.dt)
@@ -430,7 +445,7 @@ class Controller:
             ex, ey, self._ref_yaw, s.base_pos, s.base_lin_vel, s.base_ang_vel, v_cmd,
             cmd.yaw_rate_rps, kin.R, kin.foot_pos, np.array(stance), dt, self.base_height,
             g.kp_xy, g.kd_xy, lateral, kpl, kdl, g.kp_height, g.kd_height,
-            g.kp_att, g.kd_att, self.robot.mass_kg, wrench, alpha,
+            g.kp_att, g.kd_att, self.robot.mass_kg, g.ki_pitch, self._pitch_int, wrench, alpha,
         )  # fmt: skip
         I_world = kin.R @ self.Ig @ kin.R.T
         wrench[3:] = I_world @ alpha

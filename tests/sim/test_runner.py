@@ -182,6 +182,21 @@ def test_a_sideways_push_on_a_standing_robot_is_caught_by_a_step():
     assert not fell and steps >= 2 and captured
 
 
+def test_the_pitch_integral_removes_the_leash_s_static_nose_down():
+    """The leash pulls at a point above the CoM: a moment the body PD does not model, which it
+    meets only with a static pitch error (go1, utility control: 0.011 rad nose down). The
+    integral of the pitch error takes it out."""
+    mean = {}
+    for ki in (0.0, 400.0):
+        sets = ["duration_s=6", f"controller.balance.ki_pitch={ki}"]
+        summary, sink = _run("leash", sets, robot="go1")
+        assert not summary.fell
+        t = _series(sink, lambda r: r["t"])
+        pitch = _series(sink, lambda r: r["base"]["rpy"]["pitch"])[t > 3]
+        mean[ki] = float(pitch.mean())
+    assert mean[0.0] > 0.006 and abs(mean[400.0]) < 0.2 * mean[0.0]
+
+
 def test_utility_controller_walks_in_place_on_a_treadmill():
     sets = [
         "duration_s=6",
