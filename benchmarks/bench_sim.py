@@ -3,7 +3,8 @@
 Both in one process: first raw ``mj_step`` of the very model the scenario compiles (same
 substeps, zero torques: the robot slumps, contacts and all), then the full loop (contacts,
 state, controller, disturbances, log record, MCAP writer). Prints simulated seconds per wall
-second of each, their ratio, and where the loop's time goes.
+second of each, their ratio, and where the loop's time goes (from a second run with timers
+patched in, which cost a few per cent of a tick; the ratio is from the untimed run).
 Both controllers: the clocked baseline trot, then the utility controller (areas and volumes),
 each against the same raw ``mj_step``. Start-up (model, tables, kernels) is not in the loop's
 time. Run: ``python benchmarks/bench_sim.py [SECONDS] [baseline|utility]`` (default 60, both).
@@ -32,6 +33,19 @@ def raw_throughput(seconds: float) -> float:
     for _ in range(n):
         mujoco.mj_step(m, d, run.nsub)
     return seconds / (time.perf_counter() - t0)
+
+
+def untimed_loop(seconds: float, controller: str) -> float:
+    """The closed loop's simulated seconds per wall second with nothing patched in (the
+    breakdown's timers cost about a microsecond a call, a few per cent of a tick)."""
+    from fistool.log.record import run_and_log
+
+    with tempfile.TemporaryDirectory() as tmp:
+        kind = "baseline-trot" if controller == "baseline" else "utility"
+        r = run_and_log(
+            "trot", [f"duration_s={seconds}"], controller=kind, out=Path(tmp) / "b.mcap"
+        )
+    return r.summary.realtime_factor
 
 
 def closed_loop(seconds: float, controller: str) -> tuple[float, dict[str, float], float]:
@@ -92,13 +106,14 @@ def main() -> None:
     raw = raw_throughput(seconds)
     print(f"raw mj_step:  {raw:6.1f} simulated s per wall s (1 kHz physics)")
     for controller in which:
-        loop, shares, mb = closed_loop(seconds, controller)
+        loop = untimed_loop(seconds, controller)
+        timed, shares, mb = closed_loop(seconds, controller)
         print(
             f"{controller + ':':13s} {loop:6.1f} simulated s per wall s ({seconds:.0f} s go1 trot, "
             f"500 Hz control, MCAP log {mb:.1f} MB = {mb * 60 / seconds:.1f} MB/min)"
         )
         print(f"ratio:        {loop / raw * 100:6.1f} % of raw mj_step throughput")
-        print("where the loop's time goes:")
+        print(f"where the loop's time goes (a second run, timed: {timed:.1f} sim-s/s):")
         top = sorted(shares.items(), key=lambda kv: -kv[1] if not kv[0].startswith(" ") else 0)
         for k, v in top:
             print(f"  {k:32s} {v * 100:5.1f} %")
