@@ -11,6 +11,7 @@ It never touches the simulator: it could run on hardware with a state estimator 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numba
@@ -28,7 +29,7 @@ from fistool.control.gait import (
     wave_offsets,
 )
 from fistool.control.kinematics import Kinematics
-from fistool.control.params import ControllerParams
+from fistool.control.params import ControllerParams, swing_time_for
 from fistool.control.state import STANCE, SWING, Command, RobotState, yaw_of
 from fistool.control.support import support_sway
 from fistool.control.swing import swing_reference
@@ -36,6 +37,8 @@ from fistool.control.utility import UtilityScheduler
 from fistool.records import Field, RecordLayout, per_leg, prefixed
 from fistool.robot.model import RobotModel
 
+#: The clocked trot's stance, in swing times (Cheetah 3's 0.3 s against 0.25 s swings).
+TROT_STANCE_SWINGS = 1.2
 #: The pitch integral (``BalanceGains.ki_pitch``) asks at most what the PD asks at this error.
 PITCH_INTEGRAL_LIMIT_RAD = 0.05
 
@@ -45,9 +48,10 @@ FloatArray = NDArray[np.float64]
 def make_scheduler(robot: RobotModel, p: ControllerParams) -> tuple[GaitScheduler, float]:
     """The scheduler named by ``p.kind`` and the stance time it uses."""
     names = robot.leg_names
+    swing = swing_time_for(p, robot.hip_height_m)
     max_step = p.max_step_frac * robot.hip_height_m
     if p.kind == "stand":
-        return StandScheduler(), p.stance_time_s or 0.3
+        return StandScheduler(), p.stance_time_s or TROT_STANCE_SWINGS * swing
     if p.kind == "utility":
         from fistool.fis.cache import cached_precompute
         from fistool.fis.tables import FISParams, FISTables
@@ -68,18 +72,18 @@ def make_scheduler(robot: RobotModel, p: ControllerParams) -> tuple[GaitSchedule
         u = p.utility
         tables = tables_for(u.fis_nodes, 2)
         tables_3d = tables_for(u.fis_nodes_3d, 3) if u.utility_dims == 3 else None
-        sched = UtilityScheduler(robot, tables, p.utility, p.swing_time_s, tables_3d)
+        sched = UtilityScheduler(robot, tables, p.utility, swing, tables_3d)
         sched.notes = [*how, *sched.notes]
-        return sched, p.stance_time_s or 0.3
+        return sched, p.stance_time_s or TROT_STANCE_SWINGS * swing
     hips = np.array([leg.hip_base for leg in robot.legs])
     if p.kind == "baseline-trot":  # a hexapod's tripod gait
-        st = p.stance_time_s or 0.3
+        st = p.stance_time_s or TROT_STANCE_SWINGS * swing
         offs = alternating_offsets(hips)
     else:  # one leg at a time: stance is the other legs' swings
-        st = p.stance_time_s or (len(names) - 1) * p.swing_time_s
+        st = p.stance_time_s or (len(names) - 1) * swing
         offs = wave_offsets(hips)
     sched = ClockedScheduler(
-        p.kind, offs, names, p.swing_time_s, st, p.start_delay_s, p.raibert_gain, max_step
+        p.kind, offs, names, swing, st, p.start_delay_s, p.raibert_gain, max_step
     )
     return sched, st
 
@@ -217,7 +221,9 @@ class Controller:
         rate_hz: float = 500.0,
     ) -> None:
         self.robot = robot
-        self.p = params or ControllerParams()
+        p = params or ControllerParams()
+        # Resolved once: every user of the swing time below reads it from self.p.
+        self.p = dataclasses.replace(p, swing_time_s=swing_time_for(p, robot.hip_height_m))
         sched, stance_time = make_scheduler(robot, self.p)
         self.scheduler = scheduler or sched
         self.stance_time_s = stance_time

@@ -8,6 +8,7 @@ does, to rebuild its schedules) needs neither numba nor the FIS machinery.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Annotated
 
@@ -205,9 +206,11 @@ class ControllerParams:
             baselines follow the leg count: ``baseline-trot`` alternates two supports (a
             quadruped's trot, a hexapod's tripod), ``baseline-walk`` lifts one leg at a time
             (a quadruped's lateral-sequence walk, a hexapod's wave).
-        swing_time_s: nominal swing duration.
-        stance_time_s: nominal stance duration of the clocked gaits (default 0.3 s for the
-            trot, ``(legs - 1) x swing_time_s`` for the walk: 0.75 s on a quadruped).
+        swing_time_s: nominal swing duration; None (default): the paper's Cheetah 3 swing,
+            0.25 s at a 0.5 m hip height, scaled by the pendulum time ``sqrt(h / g)`` of the
+            robot's hip height h (equal Froude number): :func:`swing_time_for`.
+        stance_time_s: nominal stance duration of the clocked gaits (default 1.2 swing times
+            for the trot, 0.3 s on Cheetah 3; ``(legs - 1) x swing_time_s`` for the walk).
         step_height_m: swing apex height (default 0.25 x hip height).
         raibert_gain: velocity-error foot-placement gain, in units of sqrt(h/g).
         max_step_frac: largest touchdown distance from the hip, fraction of the hip height.
@@ -222,7 +225,7 @@ class ControllerParams:
     """
 
     kind: str = "baseline-trot"
-    swing_time_s: Duration = 0.25
+    swing_time_s: Duration | None = None
     stance_time_s: Duration | None = None
     step_height_m: Positive | None = None
     raibert_gain: NonNegative = 0.5
@@ -239,3 +242,19 @@ class ControllerParams:
         if self.kind not in CONTROLLERS:
             raise ParameterError("controller.kind", self.kind, f"one of {', '.join(CONTROLLERS)}")
         check_bounds(self, "controller")
+
+
+#: The paper's Cheetah 3: 0.25 s swings at a 0.5 m nominal hip height (Sec. IV).
+CHEETAH_SWING_TIME_S = 0.25
+CHEETAH_HIP_HEIGHT_M = 0.5
+
+
+def swing_time_for(p: ControllerParams, hip_height_m: float) -> float:
+    """The swing time on a robot of nominal hip height ``hip_height_m``: ``p.swing_time_s`` if
+    set, else Cheetah 3's scaled by ``sqrt(h / 0.5 m)``. Why: a swing must land before the
+    stance legs run out of sweep, and the sweep shrinks with the legs. A 3 kg hexapod (0.12 m
+    hips) fell at 0.4 m/s with 0.25 s swings, its stance tripod at the end of its workspace
+    while the other still swung; at 0.12-0.18 s it walks 0.4 and 0.5 m/s."""
+    if p.swing_time_s is not None:
+        return p.swing_time_s
+    return CHEETAH_SWING_TIME_S * math.sqrt(hip_height_m / CHEETAH_HIP_HEIGHT_M)

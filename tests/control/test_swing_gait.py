@@ -91,8 +91,10 @@ def test_a_hexapods_clocked_gaits_are_the_tripod_and_the_wave(tmp_path, kind, or
     urdf.write_text(legged_urdf(HEXAPOD))
     hexapod = load_robot(urdf)
     c = _lift_order(hexapod, kind, order, ticks=2000)
-    # The wave's stance is the other five legs' swings.
-    expected = 0.3 if kind == "baseline-trot" else 5 * c.p.swing_time_s
+    # The tripod's stance is 1.2 swings (Cheetah 3's 0.3 s against 0.25 s); the wave's is the
+    # other five legs' swings. The swing is Cheetah 3's scaled to the 0.119 m hips.
+    assert c.p.swing_time_s == pytest.approx(0.25 * (hexapod.hip_height_m / 0.5) ** 0.5)
+    expected = 1.2 * c.p.swing_time_s if kind == "baseline-trot" else 5 * c.p.swing_time_s
     assert c.stance_time_s == pytest.approx(expected)
 
 

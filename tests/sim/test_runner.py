@@ -152,10 +152,15 @@ def test_on_split_walkway_2_the_body_sways_towards_the_board_legs_and_stays_leve
     """The board legs (left) stand and the belt legs step one at a time, so every lift leaves
     three feet whose diagonal edge runs under the centre. The body sways left, into each
     triangle, ahead of the lift (``controller.balance.support_margin_frac``); aimed at the
-    very edge (margin 0) it does not sway, and leans 0.05 rad towards the swinging side."""
+    very edge (margin 0) it does not sway, and leans 0.05 rad towards the swinging side (with
+    Cheetah 3's 0.25 s swings; go1's own, 0.18 s, lean it 0.017 rad)."""
     lean = {}
     for margin in (0.2, 0.0):
-        sets = ["duration_s=4", f"controller.balance.support_margin_frac={margin}"]
+        sets = [
+            "duration_s=4",
+            f"controller.balance.support_margin_frac={margin}",
+            "controller.swing_time_s=0.25",
+        ]
         summary, sink = _run("split-walkway-2", sets, robot="go1")
         assert not summary.fell and summary.steps["LF"] == summary.steps["LH"] == 0
         t = _series(sink, lambda r: r["t"])
