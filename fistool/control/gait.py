@@ -7,6 +7,7 @@ tracking, contact handling) is shared. The controller asks it every tick.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -239,14 +240,17 @@ class ClockedScheduler:
     def next_support(self, ctx: GaitContext) -> NDArray[np.bool_] | None:
         """Every leg but the stance legs the clock lifts next (those whose next lift-off falls
         within a thousandth of a period of the earliest)."""
-        t = ctx.state.t_s - self.start_s
-        stance = np.array([st.mode == STANCE for st in ctx.legs])
-        if not stance.any():
+        tp = (ctx.state.t_s - self.start_s) / self.period
+        # Periods until each stance leg's next lift-off (plain floats: a tick's worth of numpy
+        # calls on four numbers cost 10 us).
+        nxt = [
+            math.floor(tp - off) + 1.0 - (tp - off) if st.mode == STANCE else math.inf
+            for off, st in zip(self.offsets, ctx.legs, strict=True)
+        ]
+        first = min(nxt)
+        if first == math.inf:
             return None
-        x = t / self.period - np.array(self.offsets)
-        nxt = np.floor(x) + 1.0 - x  # periods until each leg's next lift-off
-        nxt[~stance] = np.inf
-        return ~(nxt <= nxt.min() + 1e-3)
+        return np.array([not n <= first + 1e-3 for n in nxt])
 
     @staticmethod
     def term_fields() -> tuple[list[Field], list[Field]]:
