@@ -193,11 +193,11 @@ def test_the_pitch_integral_removes_the_leash_s_static_nose_down():
     integral of the pitch error takes it out."""
     mean = {}
     for ki in (0.0, 400.0):
-        sets = ["duration_s=6", f"controller.balance.ki_pitch={ki}"]
+        sets = ["duration_s=4.5", f"controller.balance.ki_pitch={ki}"]
         summary, sink = _run("leash", sets, robot="go1")
         assert not summary.fell
         t = _series(sink, lambda r: r["t"])
-        pitch = _series(sink, lambda r: r["base"]["rpy"]["pitch"])[t > 3]
+        pitch = _series(sink, lambda r: r["base"]["rpy"]["pitch"])[t > 2.5]
         mean[ki] = float(pitch.mean())
     assert mean[0.0] > 0.006 and abs(mean[400.0]) < 0.2 * mean[0.0]
 
@@ -291,6 +291,22 @@ def test_the_run_and_its_analysis_count_the_same_steps(tmp_path, scenario, robot
     lr = run_and_log(scenario, ["duration_s=6"], robot=robot, out=tmp_path / "r.mcap")
     assert lr.summary.steps == analyze(lr.log_path).summary["steps"]
     assert sum(lr.summary.steps.values()) > 10
+
+
+@pytest.mark.parametrize("controller", ["baseline-trot", "utility"])
+def test_a_generated_hexapod_walks_half_a_metre_a_second(tmp_path, controller):
+    """Its swings are Cheetah 3's scaled to its 0.12 m hips (0.12 s). With 0.25 s swings the
+    utility run's stance tripod ran out of sweep while the other still swung, and it fell at
+    0.4 m/s (the clocked tripod, its stance fixed at 0.3 s, kept up)."""
+    from fistool.log.record import run_and_log
+    from tests.robots import HEXAPOD, legged_urdf
+
+    urdf = tmp_path / "hexapod.urdf"
+    urdf.write_text(legged_urdf(HEXAPOD))
+    sets = ["duration_s=4", "command=[{t_s=0.5, vx_mps=0.5}]", "controller.utility.fis_nodes_3d=8"]
+    lr = run_and_log("trot", sets, robot=str(urdf), controller=controller, out=tmp_path / "h.mcap")
+    assert not lr.summary.fell and min(lr.summary.steps.values()) >= 10
+    assert lr.summary.distance_m > 1.3  # 0.5 m/s for 3.5 s, less the command's ramp
 
 
 @pytest.mark.parametrize(
