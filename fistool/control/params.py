@@ -35,14 +35,13 @@ class BalanceGains:
             hard; the reference follows the robot beyond it.
         kp_att, kd_att: 1/s^2 and 1/s on roll, pitch and yaw.
         ki_pitch: 1/s^3 on the pitch error's integral (about the heading's lateral axis),
-            clamped where it asks what ``kp_att`` asks at 0.05 rad; 0: none. The default is
-            ``kp_att`` over a 0.5 s integral time. Why: a leash pulls at a point above the CoM,
-            a moment the body model lacks, which the PD met only with a static nose-down
-            (utility control, leash, seed 0: 0.011-0.013 rad on go1 and a1; the clocked trot
-            0.0025 and less, its diagonal supports happening to give more nose-up moment than
-            the QP asked). With it the mean pitch is below 1e-4 rad on every robot, and the
-            utility controller's |pitch| p95 0.009-0.010 rad against 0.020-0.023. On roll an
-            integral made anymal_c's leash roll worse (0.023 to 0.042 rad), so pitch only.
+            clamped where it asks what ``kp_att`` asks at 0.05 rad; 0 (default): none. A leash
+            pulls at a point above the CoM, a moment the body model lacks, which the PD meets
+            only with a static nose-down (utility control, seed 0: 0.011-0.013 rad on go1 and
+            a1). 400 (``kp_att`` over 0.5 s) takes it out (mean pitch below 1e-4 rad with
+            either controller, utility |pitch| p95 0.009-0.010 rad against 0.020-0.023), but
+            anymal_c walking at 0.3 m/s then survived fewer 2 N s/kg pushes (12 of 24 over
+            8 directions x seeds 0-2, against 17 of 24), so it is off by default.
         friction_margin: fraction of the friction coefficient the QP may use: the half-width
             of the square (and clipped) pyramid, or the radius the octagon is inscribed in.
         friction_pyramid: how the QP linearises the friction cone ``|F_t| <= mu F_z``:
@@ -74,7 +73,7 @@ class BalanceGains:
     max_xy_error_m: NonNegative = 0.1
     kp_att: NonNegative = 200.0
     kd_att: NonNegative = 30.0
-    ki_pitch: NonNegative = 400.0
+    ki_pitch: NonNegative = 0.0
     friction_margin: Annotated[float, Bounds(0.0, 1.0, low_open=True)] = 0.8
     friction_pyramid: str = "clipped"
     fz_min_frac: NonNegative = 0.05
