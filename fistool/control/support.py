@@ -58,6 +58,25 @@ def _hull(xs: FloatArray, ys: FloatArray, m: int, hx: FloatArray, hy: FloatArray
 
 
 @numba.njit(cache=True)
+def stance_hull(
+    stance: NDArray[np.bool_], foot_pos: FloatArray
+) -> tuple[FloatArray, FloatArray, int]:
+    """The horizontal convex hull of the ``stance`` feet (``foot_pos`` ``(n, 3)``, world):
+    vertex x, y counter-clockwise and their count (0 with fewer than three feet)."""
+    n = foot_pos.shape[0]
+    xs, ys = np.empty(n), np.empty(n)
+    m = 0
+    for i in range(n):
+        if stance[i]:
+            xs[m], ys[m] = foot_pos[i, 0], foot_pos[i, 1]
+            m += 1
+    hx, hy = np.empty(2 * m + 1), np.empty(2 * m + 1)
+    if m < 3:
+        return hx, hy, 0
+    return hx, hy, _hull(xs, ys, m, hx, hy)
+
+
+@numba.njit(cache=True)
 def support_sway(
     stance: NDArray[np.bool_], foot_pos: FloatArray, com: FloatArray, margin_m: float
 ) -> tuple[float, float]:
@@ -69,17 +88,7 @@ def support_sway(
     shifted CoM is the closest point of their intersection. If the margin leaves no room (a
     triangle thinner than twice the margin), the target is the hull's vertex centroid.
     """
-    n = foot_pos.shape[0]
-    xs, ys = np.empty(n), np.empty(n)
-    m = 0
-    for i in range(n):
-        if stance[i]:
-            xs[m], ys[m] = foot_pos[i, 0], foot_pos[i, 1]
-            m += 1
-    if m < 3:
-        return 0.0, 0.0
-    hx, hy = np.empty(2 * m + 1), np.empty(2 * m + 1)
-    nv = _hull(xs, ys, m, hx, hy)
+    hx, hy, nv = stance_hull(stance, foot_pos)
     if nv < 3:
         return 0.0, 0.0
     # Inward unit normals and offsets: n . p >= b for p inside the shrunk polygon.

@@ -9,7 +9,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from fistool.control.support import _hull
+from fistool.control.support import stance_hull
 from fistool.control.utility.rules import (
     GRAVITY,
     RULE_CAPTURE,
@@ -108,16 +108,7 @@ def _capture_leg(
     Fewer than three stance feet make no polygon (a trot's diagonal, which the gait itself
     replaces within a swing): -1."""
     n = foot_pos.shape[0]
-    xs, ys = np.empty(n), np.empty(n)
-    m = 0
-    for i in range(n):
-        if stance[i]:
-            xs[m], ys[m] = foot_pos[i, 0], foot_pos[i, 1]
-            m += 1
-    if m < 3:
-        return -1
-    hx, hy = np.empty(2 * m + 1), np.empty(2 * m + 1)
-    nv = _hull(xs, ys, m, hx, hy)
+    hx, hy, nv = stance_hull(stance, foot_pos)
     if nv < 3:
         return -1
     px, py = com[0] + v_err[0] / omega, com[1] + v_err[1] / omega
