@@ -106,6 +106,7 @@ def main() -> None:
     raw = raw_throughput(seconds)
     print(f"raw mj_step:  {raw:6.1f} simulated s per wall s (1 kHz physics)")
     for controller in which:
+        untimed_loop(1.0, controller)  # warm-up: numba loads its cached kernels on first call
         loop = untimed_loop(seconds, controller)
         timed, shares, mb = closed_loop(seconds, controller)
         print(
