@@ -313,6 +313,7 @@ def _liftoffs_tick(
             else:
                 break
     n_out = 0
+    captured = np.zeros(n, dtype=np.bool_)  # lifted by layer 0 this tick
     if par["capture_step"]:
         # Layer 0: a capture point outside the support lifts the leg that can catch the body.
         # Busy: a neighbour swings, or the leg landed within half a swing (it has to carry
@@ -335,19 +336,15 @@ def _liftoffs_tick(
             for k in range(n):
                 if (k == k0 or partner[k0, k]) and stance[k] and not busy0[k]:
                     rule[k] = RULE_CAPTURE
+                    captured[k] = True
                     u_bar_k[k], miss[k] = math.nan, math.nan
                     out[n_out] = k
                     n_out += 1
                     swinging[k] = True
                     stance[k] = False
                     mask[tl[k]] = False
-    n_cap = n_out
     for k in order:
-        captured = False
-        for i in range(n_cap):
-            if out[i] == k:
-                captured = True
-        if captured:
+        if captured[k]:
             continue
         if not stance[k]:
             rule[k] = RULE_SWING
