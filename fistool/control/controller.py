@@ -353,7 +353,23 @@ class Controller:
         stance_mask = tuple(st.mode == STANCE for st in self.legs)
         if self.support_margin_m is not None:
             self._update_sway(ctx)
+        F_swing = self._swing_forces(ctx, T)
         wrench = self._body_wrench(s, v_cmd, cmd, stance_mask)
+        if self.p.swing_reaction and F_swing:
+            # What the swing legs take from the body, the stance feet must give as well: a leg
+            # driven by force F at its foot gains momentum at rate F, with moment
+            # (foot - CoM) x F (mostly its hip torque's reaction, a pitch). Without it the body
+            # learns of a swing only once it has pitched.
+            cx, cy, cz = kin.com.tolist()
+            fp = kin.foot_pos.tolist()
+            for k, (fx, fy, fz) in F_swing.items():
+                rx, ry, rz = fp[k][0] - cx, fp[k][1] - cy, fp[k][2] - cz
+                wrench[0] += fx
+                wrench[1] += fy
+                wrench[2] += fz
+                wrench[3] += ry * fz - rz * fy
+                wrench[4] += rz * fx - rx * fz
+                wrench[5] += rx * fy - ry * fx
         gravity = kin.gravity
         if any(stance_mask):
             forces = self.qp.solve(
@@ -370,8 +386,23 @@ class Controller:
         # One torque map for all legs: tau = g + J^T F with F = -(ground force) on stance feet
         # and the swing PD's virtual force on swing feet.
         F_all = -forces
-        foot_pos = kin.foot_pos.tolist()
+        for k, f in F_swing.items():
+            F_all[k] = f
+        tau = gravity + F_all.ravel() @ kin.J_act
+        np.minimum(
+            np.maximum(tau, self.tau_lo, out=tau), self.tau_hi, out=tau
+        )  # np.clip: 10x slower
+        self.tau = tau
+        self._wrench, self._forces, self._t = wrench, forces, t
+        return tau
+
+    def _swing_forces(self, ctx: GaitContext, T: float) -> dict[int, list[float]]:
+        """Each swing leg's Cartesian PD force on its foot (N, world) toward its reference on
+        the way to its touchdown target (re-planned here, every tick)."""
+        kin, t = self.kin, ctx.state.t_s
+        foot_pos, foot_vel = kin.foot_pos.tolist(), kin.foot_vel.tolist()
         kp = self.kp_swing
+        out: dict[int, list[float]] = {}
         for k, st in enumerate(self.legs):
             if st.mode == STANCE:
                 continue
@@ -386,14 +417,8 @@ class Controller:
                 v_ref[2] = -0.5
             kd = self.kd_swing[k]
             p, v = foot_pos[k], foot_vel[k]
-            F_all[k] = [kp * (p_ref[i] - p[i]) + kd * (v_ref[i] - v[i]) for i in range(3)]
-        tau = gravity + F_all.ravel() @ kin.J_act
-        np.minimum(
-            np.maximum(tau, self.tau_lo, out=tau), self.tau_hi, out=tau
-        )  # np.clip: 10x slower
-        self.tau = tau
-        self._wrench, self._forces, self._t = wrench, forces, t
-        return tau
+            out[k] = [kp * (p_ref[i] - p[i]) + kd * (v_ref[i] - v[i]) for i in range(3)]
+        return out
 
     def _update_sway(self, ctx: GaitContext) -> None:
         """Sway ahead of the next lift-off (:mod:`fistool.control.support`): aim the CoM a

@@ -218,6 +218,11 @@ class ControllerParams:
         early_contact_phase: foot contact ends a swing only after this fraction of it (earlier
             contacts are the foot still leaving a moving belt, or scuffing).
         swing_damping_ratio: swing damping, relative to critical for a leg's own mass.
+        swing_reaction: ask the stance feet also for what the swing legs take from the body:
+            each swing foot's PD force F, with moment (foot - CoM) x F. Without it the body
+            met a swing's pitch only once it had pitched (go1 leash, |pitch| p95: utility
+            0.026 -> 0.010 rad with it, clocked trot 0.015 -> 0.007; its mean nose-down,
+            0.013 rad with leg utility's long strides, goes).
         surface_filter_hz: cut-off of the low-pass filter on the surface-velocity estimate.
         balance: stance PD gains and QP limits.
         utility: the leg-utility scheduler's parameters (``kind = "utility"``).
@@ -232,6 +237,7 @@ class ControllerParams:
     start_delay_s: NonNegative = 0.3
     swing_kp_per_kg: Positive = 40.0
     early_contact_phase: Fraction = 0.6
+    swing_reaction: bool = True
     swing_damping_ratio: NonNegative = 0.7
     surface_filter_hz: Positive = 5.0
     balance: BalanceGains = field(default_factory=BalanceGains)

@@ -145,3 +145,34 @@ def test_controller_rejects_bad_parameters():
         ControllerParams(kind="utility-ish")
     with pytest.raises(ParameterError, match="swing_time_s"):
         ControllerParams(swing_time_s=0.0)
+
+
+@pytest.mark.parametrize("reaction", [True, False])
+def test_the_stance_feet_are_asked_for_what_a_swing_leg_takes(reaction):
+    # A swing leg driven by force F at its foot gains momentum at rate F with moment
+    # (foot - CoM) x F; the body wrench the QP distributes carries both (swing_reaction), or
+    # neither. Leg LF lifts with its target 10 cm ahead, so its PD force is far from zero.
+    robot = load_robot("go1")
+    wrenches: dict[bool, np.ndarray] = {}
+    swing: dict[bool, dict[int, list[float]]] = {}
+    for on in (True, False):
+        c = Controller(robot, ControllerParams(kind="stand", swing_reaction=on and reaction))
+        s = standing_state(robot)
+        c.reset(s)
+        st = c.legs[0]
+        st.mode, st.since_s = SWING, -0.05  # a fifth of the way in
+        st.liftoff_pos = c.kin.foot_pos[0].copy()
+        st.plant = True  # keep the target below
+        st.target = st.liftoff_pos + np.array([0.1, 0.0, 0.0])
+        solve, forces = c.qp.solve, c._swing_forces
+        c.qp.solve = lambda w, *a, _s=solve, _on=on: (
+            wrenches.__setitem__(_on, w.copy()) or _s(w, *a)
+        )
+        c._swing_forces = lambda *a, _f=forces, _on=on: swing.__setitem__(_on, _f(*a)) or swing[_on]
+        c.step(s, Command())
+    assert swing[True].keys() == {0} and swing[True][0] == swing[False][0]
+    F = np.array(swing[True][0])
+    assert np.linalg.norm(F) > 10.0  # N
+    r = c.kin.foot_pos[0] - c.kin.com
+    expected = np.concatenate([F, np.cross(r, F)]) if reaction else np.zeros(6)
+    np.testing.assert_allclose(wrenches[True] - wrenches[False], expected, atol=1e-9)
