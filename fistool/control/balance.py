@@ -155,8 +155,10 @@ class ForceQP:
             self.C[nc * i : nc * i + nc, 3 * i : 3 * i + 3] = cone
         self._torque_factor = -self.mg / self.tau_span
         # Wrench rows over m g (forces) and m g L (moments), so both weigh alike; the vertical
-        # force weighs 3x, so body height is kept when the moments cannot all be met.
-        self.scale = np.array([1, 1, 3, 1 / L, 1 / L, 1 / L]) / self.mg
+        # force weighs 3x, so body height is kept when the moments cannot all be met, and the
+        # horizontal force gives way to the moments (BalanceGains.horizontal_force_weight).
+        hw = gains.horizontal_force_weight
+        self.scale = np.array([hw, hw, 3, 1 / L, 1 / L, 1 / L]) / self.mg
         self.A = np.zeros((6, n))  # maps x = F / (m g) to the scaled wrench
         for i in range(n_legs):
             self.A[0:3, 3 * i : 3 * i + 3] = np.diag(self.scale[:3] * self.mg)

@@ -61,6 +61,12 @@ class BalanceGains:
             inside the support the lift will leave, when that support has three feet or more
             (:mod:`fistool.control.support`); a fraction of the stance half-width (the feet's
             mean lateral distance from the centre line). None: no sway.
+        horizontal_force_weight: weight of the horizontal force's error in the QP, relative to
+            the moments'. About the line through two feet (a trot's diagonal), or the edge of
+            three that the CoM lies near, only a horizontal force across it makes a moment. At
+            weight 1 the QP kept the force and let the body roll (go1 leash, |roll| p95:
+            utility 0.023 rad, clocked trot 0.029); at 0.25 it holds the attitude (0.003 rad
+            both) and gives a little sideways speed instead (|v_y| p95 0.052 -> 0.054 m/s).
         regularization: weight of ``||F||^2`` against the wrench error (normalised by m g).
     """
 
@@ -79,6 +85,7 @@ class BalanceGains:
     fz_min_frac: NonNegative = 0.05
     fz_max_frac: Positive = 2.0
     support_margin_frac: NonNegative | None = 0.2
+    horizontal_force_weight: Annotated[float, Bounds(0.0, 1.0, low_open=True)] = 0.25
     regularization: Annotated[float, Bounds(0.0, 1e3)] = 1e-4
 
     def __post_init__(self) -> None:

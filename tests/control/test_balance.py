@@ -254,3 +254,33 @@ def test_lateral_gains_are_validated():
 
     with pytest.raises(ParameterError, match="kd_lateral"):
         BalanceGains(kd_lateral=-1.0)
+
+
+@pytest.mark.parametrize("stance", [(True, False, False, True), (False, True, True, False)])
+def test_a_diagonal_support_holds_a_roll_with_a_force_across_it(setup, stance):
+    # About the line through two feet, forces at those feet have the moment of their sum
+    # applied at either foot: only a horizontal force across the line makes one. Asked for a
+    # pure roll moment, the QP with the horizontal force weighed below the moments (default)
+    # pays in sideways force and meets the roll; at weight 1 it let a third of it go, as a
+    # pitch it was not asked for.
+    robot, c = setup
+    kin = c.kin
+    mg = robot.mass_kg * 9.81
+    r = kin.foot_pos - kin.com
+    wrench = np.array([0.0, 0.0, mg, 1.0, 0.0, 0.0])
+    i, j = [k for k, st in enumerate(stance) if st]
+    d = (r[j] - r[i]) / np.linalg.norm(r[j] - r[i])
+
+    def solve(gains):
+        f = _qp(robot, c, gains).solve(
+            wrench, r, kin.J_act, kin.gravity, c.tau_lo, c.tau_hi, stance
+        )
+        M = np.cross(r, f).sum(0)
+        assert M @ d == pytest.approx(np.cross(r[i], f.sum(0)) @ d, abs=1e-9)
+        return M, f.sum(0)
+
+    M, F = solve(BalanceGains())
+    assert M[0] > 0.9 and abs(M[1]) < 0.05  # N m
+    assert abs(F[1]) > 2.0  # N, the sideways force that pays for it
+    M1, _ = solve(BalanceGains(horizontal_force_weight=1.0))
+    assert M1[0] < 0.75 and abs(M1[1]) > 0.15
