@@ -145,12 +145,19 @@ class ForceQP:
         n = 3 * n_legs
         nj = len(self.tau_span)
         self.n = n
-        # Rows: friction pyramid (4 or 8 per leg), then one per joint (torque limits). Normal-force
-        # limits are simple bounds on the unknowns.
+        # A leg of fewer than three joints (Solo-8's, no abduction) pushes only in the span of
+        # its Jacobian: a force along the rest asks no torque, so no torque makes it, and what
+        # the ground gives there is the structure's passive reaction. The QP plans it as zero
+        # (one equality row per missing direction) rather than count on it.
+        self._short_legs = [(i, 3 - len(c)) for i, c in enumerate(leg_cols) if len(c) < 3]
+        n_null = sum(k for _, k in self._short_legs)
+        # Rows: friction pyramid (4 or 8 per leg), one per joint (torque limits), then the short
+        # legs' missing directions. Normal-force limits are simple bounds on the unknowns.
         cone = friction_pyramid(mu * gains.friction_margin, gains.friction_pyramid, mu)
         nc = len(cone)
         self.n_cone = nc * n_legs
-        self.C = np.zeros((self.n_cone + nj, n))
+        self._null_row0 = self.n_cone + nj
+        self.C = np.zeros((self.n_cone + nj + n_null, n))
         for i in range(n_legs):
             self.C[nc * i : nc * i + nc, 3 * i : 3 * i + 3] = cone
         self._torque_factor = -self.mg / self.tau_span
@@ -164,9 +171,9 @@ class ForceQP:
             self.A[0:3, 3 * i : 3 * i + 3] = np.diag(self.scale[:3] * self.mg)
         self._moment_scale = self.scale[3] * self.mg
         self.reg = gains.regularization * np.eye(n)
-        self._sense = np.zeros(n + self.n_cone + nj, dtype=np.int32)
-        self._lo = np.zeros(n + self.n_cone + nj)
-        self._hi = np.zeros(n + self.n_cone + nj)
+        self._sense = np.zeros(n + self.n_cone + nj + n_null, dtype=np.int32)
+        self._lo = np.zeros(n + self.n_cone + nj + n_null)
+        self._hi = np.zeros(n + self.n_cone + nj + n_null)
         self._inv_span = 1.0 / self.tau_span
         self.keep_problems = False  # benchmarks/bench_qp.py records every problem
         self._bounds: dict[tuple[bool, ...], Any] = {}
@@ -197,6 +204,18 @@ class ForceQP:
             self._bounds[stance] = b
         return b
 
+    def _fill_null_rows(self, J_act: FloatArray, stance: tuple[bool, ...]) -> None:
+        """Rows ``u . F_i = 0`` for each direction ``u`` a short leg's Jacobian misses (the
+        left singular vectors beyond its rank); free on swing legs, whose forces are zero."""
+        row = self._null_row0
+        for i, k in self._short_legs:
+            u = np.linalg.svd(J_act[3 * i : 3 * i + 3, self.leg_cols[i]])[0]  # (3, 3)
+            bound = 0.0 if stance[i] else _FREE
+            for d in range(3 - k, 3):
+                self.C[row, 3 * i : 3 * i + 3] = u[:, d]
+                self._lo[self.n + row], self._hi[self.n + row] = -bound, bound
+                row += 1
+
     def solve(
         self,
         wrench: FloatArray,
@@ -224,6 +243,8 @@ class ForceQP:
             A, C, self._lo, self._hi, r, self._moment_scale, J_act, self._torque_factor,
             lo_b, hi_b, swing_joint, tau_lo, tau_hi, gravity, self._inv_span, self.n_cone,
         )  # fmt: skip
+        if self._short_legs:
+            self._fill_null_rows(J_act, stance)
         b = wrench * self.scale
         H = A.T @ A + self.reg
         g = -(b @ A)

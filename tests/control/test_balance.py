@@ -284,3 +284,27 @@ def test_a_diagonal_support_holds_a_roll_with_a_force_across_it(setup, stance):
     assert abs(F[1]) > 2.0  # N, the sideways force that pays for it
     M1, _ = solve(BalanceGains(horizontal_force_weight=1.0))
     assert M1[0] < 0.75 and abs(M1[1]) > 0.15
+
+
+def test_a_leg_without_abduction_is_not_planned_a_force_it_cannot_make():
+    # Solo-8's legs have two joints about parallel axes: their feet push only in each leg's
+    # plane, and a force across it asks no torque. The QP plans none there (the normal of the
+    # plane from the Jacobian's two columns, here), so the lateral force it is asked for stays
+    # unmet; go1's three-joint legs give it.
+    for name, lateral in (("solo", 0.0), ("go1", 10.0)):
+        robot = load_robot(name)
+        c = Controller(robot)
+        s = standing_state(robot)
+        c.kin.update(s)
+        kin = c.kin
+        mg = robot.mass_kg * 9.81
+        wrench = np.array([0.0, 10.0, mg, 0.0, 0.0, 0.0])
+        r = kin.foot_pos - kin.com
+        f = c.qp.solve(wrench, r, kin.J_act, kin.gravity, c.tau_lo, c.tau_hi, (True,) * 4)
+        assert c.qp.solved
+        assert f.sum(0)[1] == pytest.approx(lateral, abs=0.05)
+        if name == "solo":
+            for i, cols in enumerate(kin.leg_cols):
+                J = kin.J_act[3 * i : 3 * i + 3, cols]
+                n = np.cross(J[:, 0], J[:, 1])
+                assert abs(f[i] @ n) / np.linalg.norm(n) < 1e-6  # N

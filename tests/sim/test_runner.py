@@ -293,6 +293,19 @@ def test_the_run_and_its_analysis_count_the_same_steps(tmp_path, scenario, robot
     assert sum(lr.summary.steps.values()) > 10
 
 
+def test_solo8_trots_with_no_abduction_joint(tmp_path):
+    """Solo-8's legs push only in their own planes. The clocked trot fell at 2 s while the QP
+    planned sideways forces no torque makes (fistool.control.balance), and leaned 0.15 rad
+    with leg utility before the horizontal force gave way to the moments."""
+    from fistool.log.frames import load_frames
+    from fistool.log.record import run_and_log
+
+    lr = run_and_log("trot", ["duration_s=4"], robot="solo", out=tmp_path / "s.mcap")
+    assert not lr.summary.fell and min(lr.summary.steps.values()) >= 8
+    roll = load_frames(lr.log_path, topics=("/state",)).frames["/state"]["base.rpy.roll"]
+    assert float(np.percentile(np.abs(roll), 95)) < 0.03
+
+
 @pytest.mark.parametrize("controller", ["baseline-trot", "utility"])
 def test_a_generated_hexapod_walks_half_a_metre_a_second(tmp_path, controller):
     """Its swings are Cheetah 3's scaled to its 0.12 m hips (0.12 s). With 0.25 s swings the
