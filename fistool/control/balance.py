@@ -166,6 +166,7 @@ class ForceQP:
         # horizontal force gives way to the moments (BalanceGains.horizontal_force_weight).
         hw = gains.horizontal_force_weight
         self.scale = np.array([hw, hw, 3, 1 / L, 1 / L, 1 / L]) / self.mg
+        self._friction_force = gains.friction_margin * mu * self.mg  # N, all feet together
         self.A = np.zeros((6, n))  # maps x = F / (m g) to the scaled wrench
         for i in range(n_legs):
             self.A[0:3, 3 * i : 3 * i + 3] = np.diag(self.scale[:3] * self.mg)
@@ -246,6 +247,15 @@ class ForceQP:
         if self._short_legs:
             self._fill_null_rows(J_act, stance)
         b = wrench * self.scale
+        hw = self.gains.horizontal_force_weight
+        if hw < 1.0:
+            # The horizontal force weighs hw in walking, rising to 1 as the force asked nears
+            # what friction gives all feet: a push needs that force before the attitude.
+            demand = math.hypot(wrench[0], wrench[1]) / self._friction_force
+            k = (hw + (1.0 - hw) * min(demand, 1.0)) / hw
+            A = A.copy()
+            A[:2] *= k
+            b[:2] *= k
         H = A.T @ A + self.reg
         g = -(b @ A)
         lo, hi = self._lo, self._hi

@@ -357,16 +357,16 @@ class Controller:
         wrench = self._body_wrench(s, v_cmd, cmd, stance_mask)
         if self.p.swing_reaction and F_swing:
             # What the swing legs take from the body, the stance feet must give as well: a leg
-            # driven by force F at its foot gains momentum at rate F, with moment
-            # (foot - CoM) x F (mostly its hip torque's reaction, a pitch). Without it the body
-            # learns of a swing only once it has pitched.
+            # driven by force F at its foot takes the moment (foot - CoM) x F, mostly its hip
+            # torque's reaction, a pitch. Without it the body met each swing's pitch only once
+            # it had pitched. Only the moment: the force itself is a few per cent of the
+            # weight in walking, and in a recovery step it is mostly a foot pressing on the
+            # ground or joints at their limits, not momentum (with it anymal_c's clocked trot
+            # survived 19 of 24 pushes of 2 N s/kg, against 22 with the moment alone).
             cx, cy, cz = kin.com.tolist()
             fp = kin.foot_pos.tolist()
             for k, (fx, fy, fz) in F_swing.items():
                 rx, ry, rz = fp[k][0] - cx, fp[k][1] - cy, fp[k][2] - cz
-                wrench[0] += fx
-                wrench[1] += fy
-                wrench[2] += fz
                 wrench[3] += ry * fz - rz * fy
                 wrench[4] += rz * fx - rx * fz
                 wrench[5] += rx * fy - ry * fx

@@ -62,11 +62,14 @@ class BalanceGains:
             (:mod:`fistool.control.support`); a fraction of the stance half-width (the feet's
             mean lateral distance from the centre line). None: no sway.
         horizontal_force_weight: weight of the horizontal force's error in the QP, relative to
-            the moments'. About the line through two feet (a trot's diagonal), or the edge of
-            three that the CoM lies near, only a horizontal force across it makes a moment. At
-            weight 1 the QP kept the force and let the body roll (go1 leash, |roll| p95:
-            utility 0.023 rad, clocked trot 0.029); at 0.25 it holds the attitude (0.003 rad
-            both) and gives a little sideways speed instead (|v_y| p95 0.052 -> 0.054 m/s).
+            the moments', while the horizontal force asked is small; it rises linearly to 1 as
+            that force nears what friction gives all feet (``friction_margin mu m g``). About
+            the line through two feet (a trot's diagonal), or the edge of three that the CoM
+            lies near, only a horizontal force across it makes a moment. At weight 1 the QP
+            kept the force and let the body roll (go1 leash, |roll| p95: utility 0.021 rad,
+            clocked trot 0.010); at 0.25 it holds the attitude (0.003 and 0.001 rad). The rise
+            gives a push its force back: at a fixed 0.25 anymal_c's clocked trot survived 18 of
+            24 pushes of 2 N s/kg, 22 with the rise. Solo-8's clocked trot falls at weight 1.
         regularization: weight of ``||F||^2`` against the wrench error (normalised by m g).
     """
 
@@ -225,11 +228,11 @@ class ControllerParams:
         early_contact_phase: foot contact ends a swing only after this fraction of it (earlier
             contacts are the foot still leaving a moving belt, or scuffing).
         swing_damping_ratio: swing damping, relative to critical for a leg's own mass.
-        swing_reaction: ask the stance feet also for what the swing legs take from the body:
-            each swing foot's PD force F, with moment (foot - CoM) x F. Without it the body
-            met a swing's pitch only once it had pitched (go1 leash, |pitch| p95: utility
-            0.026 -> 0.010 rad with it, clocked trot 0.015 -> 0.007; its mean nose-down,
-            0.013 rad with leg utility's long strides, goes).
+        swing_reaction: ask the stance feet also for the moment the swing legs take from the
+            body, ``(foot - CoM) x F`` for each swing foot's PD force F. Without it the body met
+            a swing's pitch only once it had pitched (go1 leash, |pitch| p95: utility 0.026 ->
+            0.010 rad, clocked trot 0.015 -> 0.005; the utility's mean nose-down, 0.013 rad
+            with its long strides, goes).
         surface_filter_hz: cut-off of the low-pass filter on the surface-velocity estimate.
         balance: stance PD gains and QP limits.
         utility: the leg-utility scheduler's parameters (``kind = "utility"``).

@@ -34,8 +34,12 @@ def _scipy_reference(qp: ForceQP, wrench, r, J, gravity, lo_t, hi_t, stance):
     """The same problem written from its definition and solved by SLSQP."""
     mg = qp.mg
     n = 3 * len(stance)
-    W = qp.scale
     mu = qp.gains.friction_margin * 0.6  # go1's mu
+    # The horizontal force weighs horizontal_force_weight, rising linearly to 1 as the force
+    # asked reaches mu m g (BalanceGains).
+    hw = qp.gains.horizontal_force_weight
+    W = qp.scale.copy()
+    W[:2] *= (hw + (1 - hw) * min(np.hypot(*wrench[:2]) / (mu * mg), 1.0)) / hw
 
     def wrench_of(f):
         F = f.reshape(-1, 3)
@@ -308,3 +312,22 @@ def test_a_leg_without_abduction_is_not_planned_a_force_it_cannot_make():
                 J = kin.J_act[3 * i : 3 * i + 3, cols]
                 n = np.cross(J[:, 0], J[:, 1])
                 assert abs(f[i] @ n) / np.linalg.norm(n) < 1e-6  # N
+
+
+def test_a_push_gets_the_horizontal_force_back(setup):
+    # The horizontal force gives way to the moments in walking only: asked for as much as
+    # friction gives all feet (a push), it weighs as the moments do, and the QP's answer is
+    # the one at weight 1; asked for a tenth of that, it is not.
+    robot, c = setup
+    kin = c.kin
+    mg = robot.mass_kg * 9.81
+    r = kin.foot_pos - kin.com
+    stance = (True, False, False, True)
+    cap = 0.8 * 0.6 * mg  # friction_margin mu m g
+    for frac, same in ((1.0, True), (0.1, False)):
+        wrench = np.array([frac * cap, 0.0, mg, 1.0, 0.5, 0.0])
+        f, f1 = (
+            _qp(robot, c, g).solve(wrench, r, kin.J_act, kin.gravity, c.tau_lo, c.tau_hi, stance)
+            for g in (BalanceGains(), BalanceGains(horizontal_force_weight=1.0))
+        )
+        assert np.allclose(f, f1, atol=1e-6) == same

@@ -149,9 +149,8 @@ def test_controller_rejects_bad_parameters():
 
 @pytest.mark.parametrize("reaction", [True, False])
 def test_the_stance_feet_are_asked_for_what_a_swing_leg_takes(reaction):
-    # A swing leg driven by force F at its foot gains momentum at rate F with moment
-    # (foot - CoM) x F; the body wrench the QP distributes carries both (swing_reaction), or
-    # neither. Leg LF lifts with its target 10 cm ahead, so its PD force is far from zero.
+    # A swing leg driven by force F at its foot takes the moment (foot - CoM) x F from the
+    # body; the body wrench the QP distributes carries it (swing_reaction), or not. Leg LF lifts with its target 10 cm ahead, so its PD force is far from zero.
     robot = load_robot("go1")
     wrenches: dict[bool, np.ndarray] = {}
     swing: dict[bool, dict[int, list[float]]] = {}
@@ -174,5 +173,5 @@ def test_the_stance_feet_are_asked_for_what_a_swing_leg_takes(reaction):
     F = np.array(swing[True][0])
     assert np.linalg.norm(F) > 10.0  # N
     r = c.kin.foot_pos[0] - c.kin.com
-    expected = np.concatenate([F, np.cross(r, F)]) if reaction else np.zeros(6)
+    expected = np.concatenate([np.zeros(3), np.cross(r, F)]) if reaction else np.zeros(6)
     np.testing.assert_allclose(wrenches[True] - wrenches[False], expected, atol=1e-9)

@@ -152,8 +152,9 @@ def test_on_split_walkway_2_the_body_sways_towards_the_board_legs_and_stays_leve
     """The board legs (left) stand and the belt legs step one at a time, so every lift leaves
     three feet whose diagonal edge runs under the centre. The body sways left, into each
     triangle, ahead of the lift (``controller.balance.support_margin_frac``); aimed at the
-    very edge (margin 0) it does not sway, and leans 0.05 rad towards the swinging side (with
-    Cheetah 3's 0.25 s swings; go1's own, 0.18 s, lean it 0.017 rad)."""
+    very edge (margin 0) it does not sway, and leans towards the swinging side: 0.008 rad on
+    average with Cheetah 3's 0.25 s swings, 0.003 with the sway (0.05 without it before the
+    QP let the horizontal force give way to the moments)."""
     lean = {}
     for margin in (0.2, 0.0):
         sets = [
@@ -168,7 +169,7 @@ def test_on_split_walkway_2_the_body_sways_towards_the_board_legs_and_stays_leve
         sway_y = _series(sink, lambda r: r["ctrl"]["sway_m"][1])[t > 2]
         lean[margin] = (float(roll.mean()), float(sway_y.mean()))
     assert lean[0.2][1] > 0.01 and abs(lean[0.0][1]) < 1e-3  # it sways left, by 1-2 cm
-    assert lean[0.0][0] > 0.03 and abs(lean[0.2][0]) < 0.5 * lean[0.0][0]
+    assert lean[0.0][0] > 0.005 and abs(lean[0.2][0]) < 0.5 * lean[0.0][0]
 
 
 def test_a_sideways_push_on_a_standing_robot_is_caught_by_a_step():
@@ -189,8 +190,9 @@ def test_a_sideways_push_on_a_standing_robot_is_caught_by_a_step():
 
 def test_the_pitch_integral_removes_the_leash_s_static_nose_down():
     """The leash pulls at a point above the CoM: a moment the body PD does not model, which it
-    meets only with a static pitch error (go1, utility control: 0.011 rad nose down). The
-    integral of the pitch error takes it out."""
+    meets only with a static pitch error (go1, clocked trot: 0.005 rad nose down; 0.011 with
+    the swings' pitch also unmodelled, before ``swing_reaction``). The integral of the pitch
+    error takes it out."""
     mean = {}
     for ki in (0.0, 400.0):
         sets = ["duration_s=4.5", f"controller.balance.ki_pitch={ki}"]
@@ -199,7 +201,7 @@ def test_the_pitch_integral_removes_the_leash_s_static_nose_down():
         t = _series(sink, lambda r: r["t"])
         pitch = _series(sink, lambda r: r["base"]["rpy"]["pitch"])[t > 2.5]
         mean[ki] = float(pitch.mean())
-    assert mean[0.0] > 0.006 and abs(mean[400.0]) < 0.2 * mean[0.0]
+    assert mean[0.0] > 0.003 and abs(mean[400.0]) < 0.2 * mean[0.0]
 
 
 def test_utility_controller_walks_in_place_on_a_treadmill():
@@ -323,11 +325,14 @@ def test_a_generated_hexapod_walks_half_a_metre_a_second(tmp_path, controller):
 
 
 @pytest.mark.parametrize(
-    ("controller", "gait"), [("baseline-trot", "tripod"), ("utility", "tripod")]
+    ("controller", "gait"), [("baseline-trot", "tripod"), ("utility", "irregular")]
 )
 def test_a_generated_hexapod_walks_in_a_tripod(tmp_path, controller, gait):
     # A 3 kg hexapod (tests/robots.py) walks with the clocked tripod and with leg utility,
     # whose partners are its tripods; U stays in [0, 1] (it reached 5.98 before it was bounded).
+    # Leg utility's gait was a tripod until the QP let the horizontal force give way to the
+    # moments; now one tripod lifts whole and the other in two (its hind leg L3 0.15 s ahead
+    # of L1 and R2, its sweep spent sooner): three beats, which no hexapod class fits.
     from fistool.analysis.report import analyze
     from fistool.log.record import run_and_log
     from tests.robots import HEXAPOD, legged_urdf
@@ -344,6 +349,7 @@ def test_a_generated_hexapod_walks_in_a_tripod(tmp_path, controller, gait):
     rep = analyze(lr.log_path)
     walk = rep.summary["segments"][1]
     assert walk["gait"] == gait and walk["speed_mps"] == pytest.approx(0.2, rel=0.2)
+    assert walk["beats"] == (2 if gait == "tripod" else 3)
     if controller == "utility":
         from fistool.log.frames import load_frames
 
