@@ -260,6 +260,7 @@ class Controller:
         self.Ig = self._centroidal_inertia()
         self.surface_vel = np.zeros(3)
         self.alpha_surface = 1 - np.exp(-2 * np.pi * self.p.surface_filter_hz * self.dt)
+        self.surface_settle_s = self.p.surface_settle_swings * self.p.swing_time_s
         self.tau = np.zeros(len(self.kin.act_v))
         self._ref_xy: FloatArray | None = None
         self._leg_names = robot.leg_names
@@ -267,6 +268,7 @@ class Controller:
         self._wrench = np.zeros(6)
         self._forces = np.zeros((n_legs, 3))
         self._t = 0.0
+        self._swing_scale: FloatArray | None = getattr(self.scheduler, "swing_scale", None)
 
     def _leg_mass(self, joints: tuple[str, ...]) -> float:
         m = self.robot.model
@@ -302,8 +304,17 @@ class Controller:
         v_cmd = np.array([cy * cmd.vx_mps - sy * cmd.vy_mps, sy * cmd.vx_mps + cy * cmd.vy_mps, 0])
 
         # Velocity of the surface under the stance feet (leg kinematics only), low-passed.
+        # Only feet that have carried the body for a while: a foot that has just landed still
+        # slides with the body it catches (go1 pushed sideways at 1.5 m/s: the estimate rose
+        # to 0.56 m/s after a catching step, hid 40 % of the push from the capture point and
+        # held the next step back by 50 ms).
         foot_vel = kin.foot_vel.tolist()
-        stance_vel = [v for v, st in zip(foot_vel, self.legs, strict=True) if st.mode == STANCE]
+        settled = t - self.surface_settle_s
+        stance_vel = [
+            v
+            for v, st in zip(foot_vel, self.legs, strict=True)
+            if st.mode == STANCE and st.since_s <= settled
+        ]
         if stance_vel:
             n = len(stance_vel)
             a = self.alpha_surface
@@ -328,7 +339,7 @@ class Controller:
         contact = s.foot_contact.tolist()
         for k, st in enumerate(self.legs):
             if st.mode == SWING:
-                phase = (t - st.since_s) / T
+                phase = (t - st.since_s) / self._swing_time(k, T)
                 if (contact[k] and phase > self.p.early_contact_phase) or phase > 1.5:
                     st.mode, st.since_s, st.steps = STANCE, t, st.steps + 1
                     st.landed = contact[k]
@@ -347,7 +358,7 @@ class Controller:
                 if st.mode == SWING and not st.plant:
                     # Plant now: straight down from where the foot is (swing's reaching phase).
                     st.plant = True
-                    st.since_s = min(st.since_s, t - T)
+                    st.since_s = min(st.since_s, t - self._swing_time(k, T))
                     st.target = np.array([*kin.foot_pos[k, :2], st.liftoff_pos[2]])
 
         stance_mask = tuple(st.mode == STANCE for st in self.legs)
@@ -396,6 +407,12 @@ class Controller:
         self._wrench, self._forces, self._t = wrench, forces, t
         return tau
 
+    def _swing_time(self, k: int, T: float) -> float:
+        """Leg ``k``'s current swing time, s: ``T``, or the scheduler's share of it
+        (``swing_scale``: the utility scheduler's capture steps are quicker)."""
+        scale = self._swing_scale
+        return T if scale is None else T * float(scale[k])
+
     def _swing_forces(self, ctx: GaitContext, T: float) -> dict[int, list[float]]:
         """Each swing leg's Cartesian PD force on its foot (N, world) toward its reference on
         the way to its touchdown target (re-planned here, every tick)."""
@@ -408,12 +425,13 @@ class Controller:
                 continue
             if not st.plant:
                 st.target = self.scheduler.touchdown_target(ctx, k)
-            phase = (t - st.since_s) / T
+            Tk = self._swing_time(k, T)
+            phase = (t - st.since_s) / Tk
             p_ref, v_ref = swing_reference(
-                st.liftoff_pos.tolist(), st.target.tolist(), phase, self.step_height, T
+                st.liftoff_pos.tolist(), st.target.tolist(), phase, self.step_height, Tk
             )
             if phase > 1.0:  # ground lower than expected: keep reaching down
-                p_ref[2] -= (phase - 1.0) * T * 0.5
+                p_ref[2] -= (phase - 1.0) * Tk * 0.5
                 v_ref[2] = -0.5
             kd = self.kd_swing[k]
             p, v = foot_pos[k], foot_vel[k]

@@ -160,6 +160,9 @@ class UtilityParams:
             onset as it is and notes it "can be adjusted according to insights from the FIS";
             standing still, a sideways push moves no foot along its sweep, U stays at 1, and
             go1 rolled over a 1 N s/kg push on four planted feet). False: the paper's onset.
+        capture_swing_frac: a capture step's swing lasts this fraction of the nominal swing
+            time (the body falls while the foot is in the air: go1 standing caught a
+            sideways push of 1 N s/kg with whole swings, 2.5 with swings of 0.65).
         recovery: place feet by the push-recovery rule (else nominal touchdown only).
         recovery_margin_frac: required distance of the recovery impulse inside the FIS, as a
             fraction of the weight impulse ``m g T_h``.
@@ -188,6 +191,7 @@ class UtilityParams:
     direction_hysteresis_mps: NonNegative = 0.15
     speed_filter_hz: Positive = 0.5
     capture_step: bool = True
+    capture_swing_frac: Annotated[float, Bounds(0.0, 1.0, low_open=True)] = 0.65
     recovery: bool = True
     recovery_margin_frac: NonNegative = 0.05
     max_horizon_s: Annotated[float, Bounds(0.0, 10.0, low_open=True)] = 0.6
@@ -234,6 +238,9 @@ class ControllerParams:
             0.010 rad, clocked trot 0.015 -> 0.005; the utility's mean nose-down, 0.013 rad
             with its long strides, goes).
         surface_filter_hz: cut-off of the low-pass filter on the surface-velocity estimate.
+        surface_settle_swings: a stance foot enters that estimate once it has been down this
+            many swing times (a landing foot slides with the body at first); while no foot
+            has, the estimate holds.
         balance: stance PD gains and QP limits.
         utility: the leg-utility scheduler's parameters (``kind = "utility"``).
     """
@@ -250,6 +257,7 @@ class ControllerParams:
     swing_reaction: bool = True
     swing_damping_ratio: NonNegative = 0.7
     surface_filter_hz: Positive = 5.0
+    surface_settle_swings: NonNegative = 0.5
     balance: BalanceGains = field(default_factory=BalanceGains)
     utility: UtilityParams = field(default_factory=UtilityParams)
 

@@ -143,3 +143,30 @@ def test_capture_leg_steps_with_a_foot_of_the_edge_the_capture_point_has_crossed
                      np.zeros(4, bool))  # fmt: skip
     assert k == 3 or k == 0
     assert feet[k, 1] > 0
+
+
+def test_catching_leg_keeps_the_diagonal_along_the_push_down():
+    """A push at 45 deg to a square stance's diagonals: the foot nearest the capture point (LF)
+    and its partner (RH) would leave the other diagonal, a line across the push through where
+    the CoM stood, and no force of those feet slows the body. The catch lifts the other pair,
+    whose lift leaves LF, the foot farthest along the push, down. Along an axis the two pairs
+    reach equally far and the capture point's leg stays."""
+    from fistool.control.utility.onset import _capture_leg, _catching_leg
+
+    LF, RF, LH, RH = range(4)
+    feet = np.array([[0.3, 0.2, 0], [0.3, -0.2, 0], [-0.3, 0.2, 0], [-0.3, -0.2, 0]], float)
+    partner = np.eye(4, dtype=bool)
+    partner[LF, RH] = partner[RH, LF] = partner[RF, LH] = partner[LH, RF] = True
+    stance, free = np.ones(4, bool), np.zeros(4, bool)
+    com = np.array([0.0, 0.0, 0.5])
+    v = np.array([1.5, 1.5]) / np.sqrt(2)
+    k0 = _capture_leg(stance, feet, com, v, 4.4, free)
+    assert k0 == LF
+    k = _catching_leg(k0, stance, free, partner, feet, com, v, 0.02)
+    assert k in (RF, LH)
+    for v_axis in (np.array([1.5, 0.0]), np.array([0.0, -1.5])):
+        k0 = _capture_leg(stance, feet, com, v_axis, 4.4, free)
+        assert _catching_leg(k0, stance, free, partner, feet, com, v_axis, 0.02) == k0
+    # The other pair busy (it has just landed): the capture point's leg, whatever it leaves.
+    busy = np.array([False, True, True, False])
+    assert _catching_leg(LF, stance, busy, partner, feet, com, v, 0.02) == LF

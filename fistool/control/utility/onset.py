@@ -135,6 +135,53 @@ def _capture_leg(
 
 
 @numba.njit(cache=True)
+def _catching_leg(
+    k0: int,
+    stance: NDArray[np.bool_],
+    busy: NDArray[np.bool_],
+    partner: NDArray[np.bool_],
+    foot_pos: FloatArray,
+    com: FloatArray,
+    v_err: FloatArray,
+    tol: float,
+) -> int:
+    """The leg to step with (it lifts with its free partners) once :func:`_capture_leg` has
+    named ``k0``: the one whose lift leaves the support reaching farthest ahead of the CoM along
+    the velocity error ``v_err``, where the stance feet can put the centre of pressure that
+    slows the body (the linear inverted pendulum: the CoM accelerates away from it). ``k0``
+    unless another reaches farther by more than ``tol`` (m), or leaves fewer than two feet.
+
+    A push at 45 deg to a trot's diagonals: ``k0``, the foot nearest the capture point, lifted
+    with its diagonal partner and left the other diagonal, a line across the push through
+    where the CoM had stood; no force of those feet slows the body, which rolled over that line
+    (anymal_c standing fell at 1 N s/kg). Lifting the other pair leaves the diagonal along the
+    push, the leading foot still down."""
+    vn = math.hypot(v_err[0], v_err[1])
+    if vn == 0.0:
+        return k0
+    ux, uy = v_err[0] / vn, v_err[1] / vn
+    n = foot_pos.shape[0]
+    best, best_reach = k0, -math.inf
+    reach0 = -math.inf
+    for k in range(n):
+        if not stance[k] or busy[k]:
+            continue
+        reach, left = -math.inf, 0
+        for j in range(n):
+            if not stance[j] or (partner[k, j] and not busy[j]) or j == k:
+                continue
+            left += 1
+            reach = max(reach, (foot_pos[j, 0] - com[0]) * ux + (foot_pos[j, 1] - com[1]) * uy)
+        if left < 2:
+            continue
+        if k == k0:
+            reach0 = reach
+        if reach > best_reach:
+            best, best_reach = k, reach
+    return k0 if best_reach <= reach0 + tol else best
+
+
+@numba.njit(cache=True)
 def _partners(
     since_s: FloatArray, neighbours: NDArray[np.int64], together_s: float
 ) -> NDArray[np.bool_]:
@@ -214,6 +261,8 @@ def _liftoffs_tick(
     partners: NDArray[np.bool_],
     plants: NDArray[np.bool_],
     swing_dir: NDArray[np.int64],
+    caught: NDArray[np.bool_],
+    swing_scale: FloatArray,
     lo_cache: FloatArray,
     rec: FloatArray,
     # Tick
@@ -332,6 +381,9 @@ def _liftoffs_tick(
         omega = math.sqrt(GRAVITY / par["hip_height_m"])
         k0 = _capture_leg(stance, foot_pos, com, v_err, omega, busy0)
         if k0 >= 0:
+            k0 = _catching_leg(
+                k0, stance, busy0, partner, foot_pos, com, v_err, 0.1 * par["half_width_m"]
+            )
             # With its partners, as one support (from a square stance: its diagonal).
             for k in range(n):
                 if (k == k0 or partner[k0, k]) and stance[k] and not busy0[k]:
@@ -361,7 +413,12 @@ def _liftoffs_tick(
                 # Plant the neighbours that are past mid-swing (landing near their target); one
                 # that has just lifted finishes its swing (else all legs thrash).
                 for j in neighbours[k]:
-                    if j >= 0 and swing[j] and t - since_s[j] > 0.5 * par["swing_time_s"]:
+                    if (
+                        j >= 0
+                        and swing[j]
+                        and not caught[j]
+                        and t - since_s[j] > 0.5 * par["swing_time_s"]
+                    ):
                         plants[j] = True
                 continue
             out[n_out] = k
@@ -448,4 +505,6 @@ def _liftoffs_tick(
             n_out = 1
     for i in range(n_out):  # a swing keeps the sweep direction it started with
         swing_dir[out[i]] = direction
+        caught[out[i]] = captured[out[i]]
+        swing_scale[out[i]] = par["capture_swing_frac"] if captured[out[i]] else 1.0
     return n_out

@@ -144,6 +144,7 @@ class UtilityScheduler:
             hip_height_m=self.h,
             attitude_gain=p.attitude_gain,
             capture_step=bool(p.capture_step),
+            capture_swing_frac=p.capture_swing_frac,
         )
         # State.
         self._st = new_state(FORWARD)
@@ -158,6 +159,8 @@ class UtilityScheduler:
         self.partners = np.eye(n, dtype=np.bool_)
         self._plants = np.zeros(n, dtype=np.bool_)
         self._swing_dir = np.full(n, -1, dtype=np.int64)
+        self._caught = np.zeros(n, dtype=np.bool_)
+        self.swing_scale = np.ones(n)  # each swing's duration, in nominal swing times
         self._lo_cache = np.full((n, 3), math.nan)
         self._rec = np.full((n, len(RECOVERY_FIELDS)), math.nan)
         self._rec[:, RECOVERY_FIELDS.index("feasible")] = 0.0
@@ -176,7 +179,8 @@ class UtilityScheduler:
         )  # fmt: skip
         self._dec = Decisions(
             self._since, self.td_x, self.x, self.U, self.Us, self.u_bar_k, self.miss,
-            self.rule, self.partners, self._plants, self._swing_dir, self._lo_cache, self._rec,
+            self.rule, self.partners, self._plants, self._swing_dir, self._caught,
+            self.swing_scale, self._lo_cache, self._rec,
         )  # fmt: skip
         self.notes = self._threshold_notes()
 

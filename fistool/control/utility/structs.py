@@ -48,6 +48,7 @@ TICK_PARAMS = np.dtype(
         ("hip_height_m", np.float64),
         ("attitude_gain", np.float64),  # the attitude term's gain (0: off)
         ("capture_step", np.bool_),  # layer 0: step when the capture point leaves the support
+        ("capture_swing_frac", np.float64),  # a capture step's swing time, of the nominal
     ]
 )
 
@@ -137,6 +138,8 @@ class Decisions(NamedTuple):
     partners: BoolArray  # (n, n) this tick's partners of each leg (``onset._partners``)
     plants: BoolArray  # swinging legs the workspace rule plants now
     swing_dir: IntArray  # sweep direction each swing started with (-1: none yet)
+    caught: BoolArray  # the swing was started by layer 0 (a capture step)
+    swing_scale: FloatArray  # this swing's duration, in nominal swing times
     lo_cache: FloatArray  # (n, 3) where U reaches U_bar: (touchdown x, direction, x)
     rec: FloatArray  # (n, 7) the last recovery decision (``rules.RECOVERY_FIELDS``)
 

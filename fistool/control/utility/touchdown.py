@@ -52,6 +52,8 @@ def _touchdown_tick(
     partners: NDArray[np.bool_],
     plants: NDArray[np.bool_],
     swing_dir: NDArray[np.int64],
+    caught: NDArray[np.bool_],
+    swing_scale: FloatArray,
     lo_cache: FloatArray,
     rec: FloatArray,
     # this leg and tick
@@ -69,7 +71,7 @@ def _touchdown_tick(
     moved by the recovery rule if the recovery impulse does not fit, plus the capture point."""
     g = GRAVITY
     par, st = prm[0], state[0]
-    remaining = max(par["swing_time_s"] - (t - since_leg), 0.0)
+    remaining = max(par["swing_time_s"] * swing_scale[leg] - (t - since_leg), 0.0)
     direction = st["direction"]
     d = swing_dir[leg] if swing_dir[leg] >= 0 else direction
     x_td = td_nominal[d, leg]
