@@ -252,10 +252,12 @@ class UtilityScheduler:
         with it (after :meth:`liftoffs` this tick; legs in swing now land before it lifts);
         None while no leg is near a lift-off (every U above the highest U_bar the attitude
         term may set: a robot standing still)."""
-        stance = np.array([st.mode == STANCE for st in ctx.legs])
-        u = np.where(stance & np.isfinite(self.U), self.U, np.inf)
-        k = int(np.argmin(u))
-        if not u[k] < 0.5 * (1.0 + self.p.utility_threshold):
+        # Plain floats: numpy's per-call cost on four numbers was most of this every tick.
+        k, u_min = -1, math.inf
+        for j, (u, st) in enumerate(zip(self.U.tolist(), ctx.legs, strict=True)):
+            if st.mode == STANCE and math.isfinite(u) and u < u_min:
+                k, u_min = j, u
+        if not u_min < 0.5 * (1.0 + self.p.utility_threshold):
             return None
         return ~self.partners[k]
 
@@ -323,4 +325,5 @@ class UtilityScheduler:
         for cols, a in zip(self._c_arrays, arrays, strict=True):
             v[cols] = a
         v[self._c_rec] = self._rec.ravel()
-        v[self._c_gait] = (self.direction, self.v_rel, self.dt, self._plants.sum())
+        v_rel, _, direction, dt, _, _ = self._st[0].item()  # one record read, not three
+        v[self._c_gait] = (direction, v_rel, dt, self._plants.sum())
