@@ -161,8 +161,9 @@ class UtilityParams:
             standing still, a sideways push moves no foot along its sweep, U stays at 1, and
             go1 rolled over a 1 N s/kg push on four planted feet). False: the paper's onset.
         capture_swing_frac: a capture step's swing lasts this fraction of the nominal swing
-            time (the body falls while the foot is in the air: go1 standing caught a
-            sideways push of 1 N s/kg with whole swings, 2.5 with swings of 0.65).
+            time (the body falls while the foot is in the air: go1 standing, pushed sideways
+            at 2 N s/kg, rolls over before a whole swing lands and is caught by swings of
+            0.65).
         recovery: place feet by the push-recovery rule (else nominal touchdown only).
         recovery_margin_frac: required distance of the recovery impulse inside the FIS, as a
             fraction of the weight impulse ``m g T_h``.

@@ -381,6 +381,8 @@ def _liftoffs_tick(
         omega = math.sqrt(GRAVITY / par["hip_height_m"])
         k0 = _capture_leg(stance, foot_pos, com, v_err, omega, busy0)
         if k0 >= 0:
+            # Ties within a tenth of the stance half-width: along an axis both diagonals reach
+            # equally far, and the capture point's leg stays.
             k0 = _catching_leg(
                 k0, stance, busy0, partner, foot_pos, com, v_err, 0.1 * par["half_width_m"]
             )
