@@ -164,6 +164,14 @@ class UtilityParams:
             time (the body falls while the foot is in the air: go1 standing, pushed sideways
             at 2 N s/kg, rolls over before a whole swing lands and is caught by swings of
             0.65).
+        swing_within_support: a swing lasts no longer than the support it leaves can carry the
+            body, when that support has carried it for half a swing or more: until the first of
+            its legs reaches the foot x where its U falls to ``U_bar``, at the speed its foot
+            moves under its hip, and at least ``capture_swing_frac`` of the nominal swing
+            (:meth:`~fistool.control.utility.scheduler.UtilityScheduler._fit_swings`). A
+            trot's support has just landed and keeps the whole swing; one that has stood does
+            not (go1 standing on a treadmill that starts at 0.6 m/s: |roll| at most 0.054 rad
+            with whole swings, 0.025 with this rule).
         recovery: place feet by the push-recovery rule (else nominal touchdown only).
         recovery_margin_frac: required distance of the recovery impulse inside the FIS, as a
             fraction of the weight impulse ``m g T_h``.
@@ -193,6 +201,7 @@ class UtilityParams:
     speed_filter_hz: Positive = 0.5
     capture_step: bool = True
     capture_swing_frac: Annotated[float, Bounds(0.0, 1.0, low_open=True)] = 0.65
+    swing_within_support: bool = True
     recovery: bool = True
     recovery_margin_frac: NonNegative = 0.05
     max_horizon_s: Annotated[float, Bounds(0.0, 10.0, low_open=True)] = 0.6

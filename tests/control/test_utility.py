@@ -49,6 +49,7 @@ def _ctx(robot, foot_x, modes=None, v=(0.3, 0.0), t=1.0, since=None, surface=(0.
         R_list=np.eye(3).tolist(),
         R=np.eye(3),
         foot_pos=feet,
+        foot_vel=np.tile([*surface, 0.0], (len(feet), 1)),  # stance feet ride the surface
         hip_pos=hips,
         com=np.zeros(3),
         robot=robot,
@@ -532,6 +533,62 @@ def _trot(robot, s, lf_rh_x, rf_lh_x):
     s.td_x[:] = s.td_nominal[FORWARD][0]
     x = np.array([lf_rh_x, rf_lh_x, rf_lh_x, lf_rh_x])
     return _settle(s, lambda t: _ctx(robot, x, t=1.0 + t, since=since))[0]
+
+
+def _x_at_utility(tables, leg, td_x, u):
+    """Foot x where a stance from ``td_x`` has utility ``u`` (eq. 7, forward), by numpy."""
+    l = tables.leg_index(leg)
+    V, xn = tables.volume[FORWARD, l], tables.x[l]
+    return float(np.interp(u * np.interp(td_x, xn, V), V, xn))
+
+
+@pytest.mark.parametrize(
+    "swing_s, t_left_s, scale", [(0.25, 1.0, 1.0), (0.25, 0.2, 0.8), (0.4, 0.2, 0.65)]
+)
+def test_a_swing_lasts_no_longer_than_the_support_it_leaves_can_carry(
+    go1, swing_s, t_left_s, scale
+):
+    # LF and RH are spent and lift; RF and LH, left in stance, reach U_bar (where they would
+    # lift) t_left_s from now at 0.3 m/s: the swing lasts that long, a whole swing at most and
+    # capture_swing_frac (0.65) at least. No capture step here (layer 0 has its own 0.65).
+    robot, tables = go1
+    td = float(UtilityScheduler(robot, tables, Params2(), swing_s).td_nominal[FORWARD][1])
+    x_left = min(_x_at_utility(tables, "RF", td, 0.15) + 0.3 * t_left_s, td)
+    for on, expect in ((True, scale), (False, 1.0)):
+        p = Params2(attitude_gain=0.0, swing_within_support=on)
+        s = UtilityScheduler(robot, tables, p, swing_s)
+        assert sorted(_trot(robot, s, -0.2, x_left)) == [0, 3]
+        assert not s._caught.any()
+        assert s.swing_scale.tolist() == pytest.approx([expect, 1.0, 1.0, expect], abs=0.01)
+
+
+def test_a_swing_from_a_support_that_has_just_landed_is_whole(go1):
+    # A trot's exchange: RF and LH have just landed, and reach U_bar in about half of this
+    # 0.4 s swing (0.21 s at 0.3 m/s): LF and RH swing whole all the same.
+    robot, tables = go1
+    s = UtilityScheduler(robot, tables, Params2(attitude_gain=0.0), 0.4)
+    td = float(s.td_nominal[FORWARD][1])
+    s.td_x[:] = td
+    x = np.array([-0.2, -0.07, -0.07, -0.2])
+    since = [0.0, 0.95, 0.95, 0.0]
+    s._since[:] = since
+    # 0.1 s of ticks: RF and LH stay within half a swing (0.2 s) of their touchdown.
+    out = _settle(s, lambda t: _ctx(robot, x, t=1.0 + t, since=since), n=50)[0]
+    assert sorted(out) == [0, 3]
+    assert not s._caught.any()
+    assert s.swing_scale.tolist() == [1.0] * 4
+
+
+def test_a_swing_from_a_support_at_rest_is_whole(go1):
+    # Feet that do not move under their hips (standing) carry any swing.
+    robot, tables = go1
+    s = UtilityScheduler(robot, tables, Params2(attitude_gain=0.0), 0.25)
+    s._since[:] = [0.0, 0.4, 0.4, 0.0]
+    s.td_x[:] = s.td_nominal[FORWARD][0]
+    x = np.array([-0.2, -0.05, -0.05, -0.2])
+    ctx_fn = lambda t: _ctx(robot, x, v=(0.0, 0.0), t=1.0 + t, since=[0.0, 0.4, 0.4, 0.0])  # noqa: E731
+    assert sorted(_settle(s, ctx_fn)[0]) == [0, 3]
+    assert s.swing_scale.tolist() == [1.0] * 4
 
 
 def test_attitude_term_lifts_sooner_when_the_support_left_would_trail(go1):

@@ -12,6 +12,7 @@ from fistool.control.gait import GaitContext
 from fistool.control.params import UtilityParams
 from fistool.control.state import STANCE, SWING
 from fistool.control.utility.onset import _liftoffs_tick
+from fistool.control.utility.recovery import _liftoff_x
 from fistool.control.utility.rules import (
     RECOVERY_FIELDS,
     RECOVERY_TERMS,
@@ -37,6 +38,10 @@ from fistool.fis.utility import leg_touchdown_ratios, touchdown_position
 from fistool.records import Field, RecordLayout, prefixed
 from fistool.robot.model import RobotModel
 
+#: A support whose legs have all been down this many swing times has carried the body for a
+#: while (the half swing of ``onset``'s busy rule): only its swings are fitted to what it has left.
+FRESH_SUPPORT_SWINGS = 0.5
+
 
 class UtilityScheduler:
     """Swing onset and touchdown from the FIS tables (see the module docstring).
@@ -61,6 +66,7 @@ class UtilityScheduler:
         self.robot = robot
         self.tables = tables
         self.p = p
+        self.swing_time_s = swing_time_s
         if tables.dims != 2:
             raise ParameterError("tables", tables.dims, "2D tables (sagittal touchdown, recovery)")
         if (utility_tables is not None) != (p.utility_dims == 3):
@@ -245,7 +251,54 @@ class UtilityScheduler:
             ctx.v_cmd_world, swing, landed, since,
             self._out,
         )  # fmt: skip
-        return self._out[:n_out].tolist()
+        out = self._out[:n_out].tolist()
+        if out and self.p.swing_within_support:
+            self._fit_swings(ctx, out)
+        return out
+
+    def _fit_swings(self, ctx: GaitContext, lifting: list[int]) -> None:
+        """Shorten the swings of ``lifting`` to what the support they leave can carry: until
+        the first of the stance legs left (without the lifting legs' partners) reaches the foot
+        x where its U falls to U_bar (where the tables would lift it), at the speed its foot
+        now moves under its hip; never below ``capture_swing_frac`` of the nominal swing.
+
+        Only a support that has carried the body for a while (every leg of it down for
+        ``FRESH_SUPPORT_SWINGS`` of a swing or longer) is shortened. A trot's support has just
+        landed when the other pair lifts, and the paper's swing stays whole: applied to every
+        lift, anymal_c's leash trot had 34 of 46 swings shortened (to 0.7-0.9), its diagonal
+        pairs split by 0.1 s and its |roll| p95 went from 0.006 to 0.011 rad. A support that
+        has stood is where it matters: go1 on a treadmill that starts at 0.6 m/s lifted its
+        first pair when the standing feet had been dragged 0.045 m behind the hips, and in a
+        whole swing (0.18 s) they were dragged to 0.157 m behind, the CoM far ahead of the
+        diagonal left: the body rolled 0.054 rad, 0.025 rad with this rule (the clocked trot,
+        whose support had just landed, 0.008 rad)."""
+        p, legs, kin = self.p, ctx.legs, ctx.kin
+        st = self._st[0]
+        d = int(st["direction"])
+        c, sn = float(st["cos"]), float(st["sin"])
+        sign = 1.0 if d == FORWARD else -1.0  # moving forward, feet sweep toward smaller x
+        bx, by, _ = ctx.state.base_lin_vel.tolist()
+        fv = kin.foot_vel.tolist()
+        x = self.x.tolist()
+        # The support left: stance legs that neither lift now nor are partners of a leg that
+        # does (they lift with it within the tick or two: a trot's diagonal).
+        partner = self.partners
+        t_left = math.inf
+        for k, leg in enumerate(legs):
+            if leg.mode != STANCE or not leg.landed or any(partner[j, k] for j in lifting):
+                continue
+            if ctx.state.t_s - leg.since_s < FRESH_SUPPORT_SWINGS * self.swing_time_s:
+                return  # a support that has just landed carries a whole swing
+            v = sign * (c * (bx - fv[k][0]) + sn * (by - fv[k][1]))
+            if v <= p.min_speed_mps:
+                continue
+            x_lo = _liftoff_x(
+                self._area, self._xnodes_u, self._lo_cache, self.td_x, p.utility_threshold, k, d
+            )
+            t_left = min(t_left, max(sign * (x[k] - x_lo), 0.0) / v)
+        frac = min(1.0, max(p.capture_swing_frac, t_left / self.swing_time_s))
+        for k in lifting:
+            self.swing_scale[k] = min(float(self.swing_scale[k]), frac)
 
     def next_support(self, ctx: GaitContext) -> NDArray[np.bool_] | None:
         """Every leg but the most spent stance leg (lowest U) and its partners, which lift
