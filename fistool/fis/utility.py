@@ -142,9 +142,21 @@ def leg_touchdown_ratios(
     of the hip, and the diagonal pairs landed and lifted apart. Scaled (0.5 x 0.68 / 1.47 =
     0.23), the hind legs land under their hips. The paper allows the setpoint to "depend on
     the leg and its intended function"; identical legs keep the paper's single ratio.
+
+    The reference is the highest reach among the legs with the robot's whole workspace (a
+    sweep at least half as long as the longest leg's). A leg whose range is restricted (an
+    injury) sweeps a short stretch whose ratios are not comparable: go1's hind right leg at
+    +-0.3 rad about standing reaches 1.57 where its healthy legs reach 1.14. As the reference
+    it scaled the three healthy legs to 0.36, which moved their touchdown from 0.041 m to
+    0.010 m ahead of the hip: the injury changed how the healthy legs walk, and all four trotted
+    in lockstep (22 steps each in 12 s). Now the healthy legs land where they do uninjured and
+    the injured leg makes the short contacts of the paper's Fig. 8 (27 steps against 14).
     """
     reach = [attainable_ratio(tables, leg, direction) for leg in legs]
-    best = max((r for r in reach if math.isfinite(r)), default=math.nan)
+    span = [float(np.ptp(tables.x[tables.leg_index(leg)])) for leg in legs]
+    full = [s >= 0.5 * max(span) for s in span]
+    usable = [r for r, f in zip(reach, full, strict=True) if f and math.isfinite(r)]
+    best = max(usable, default=math.nan)
     # Legs within rounding of the best (identical legs differ in the 14th digit) keep the ratio.
     return [
         ratio * r / best

@@ -298,6 +298,35 @@ def test_a_leg_that_brakes_less_takes_the_ratio_scaled_by_its_reach():
     assert leg_touchdown_ratios(t1, go1.leg_names, 0.5) == [0.5] * 4
 
 
+def test_an_injured_legs_short_sweep_does_not_set_the_healthy_legs_touchdown(go1):
+    """go1's hind right leg restricted to +-0.3 rad about standing sweeps 0.16 m of the
+    healthy legs' 0.58 and reaches a brake/propel ratio of 1.57 there (1.14 healthy): it is no
+    reference, and the healthy legs land where they do uninjured. anymal_c's injured hind leg
+    reaches less than its fore legs and is scaled by them as its healthy hind legs are."""
+    from fistool.fis.utility import attainable_ratio, leg_touchdown_ratios
+    from fistool.robot import restrict_leg_motion
+
+    robot, tables = go1
+    hurt = restrict_leg_motion(robot, "RH", 0.3)
+    t_hurt = precompute(hurt, FISParams(n_nodes=30, hip_height_m=robot.hip_height_m))
+    names = robot.leg_names
+    assert attainable_ratio(t_hurt, "RH") > 1.3 * attainable_ratio(t_hurt, "LF")
+    assert np.ptp(t_hurt.x[t_hurt.leg_index("RH")]) < 0.5 * np.ptp(t_hurt.x[0])
+    assert leg_touchdown_ratios(t_hurt, names, 0.5) == [0.5] * 4
+    healthy = UtilityScheduler(robot, tables, Params2(), 0.25).td_nominal[FORWARD]
+    injured = UtilityScheduler(hurt, t_hurt, Params2(), 0.25).td_nominal[FORWARD]
+    assert injured[:3] == pytest.approx(healthy[:3], abs=1e-9)
+    assert injured[3] < healthy[3] - 0.03  # the injured leg lands within its own range
+    anymal = load_robot("anymal_c")
+    a_hurt = restrict_leg_motion(anymal, "RH", 0.3)
+    t_a = precompute(a_hurt, FISParams(n_nodes=30, hip_height_m=anymal.hip_height_m))
+    reach = [attainable_ratio(t_a, leg) for leg in anymal.leg_names]
+    assert reach[3] < reach[0]
+    ratios = leg_touchdown_ratios(t_a, anymal.leg_names, 0.5)
+    assert ratios[:2] == [0.5, 0.5]
+    assert ratios[3] == pytest.approx(0.5 * reach[3] / reach[0])
+
+
 def test_push_recovery_moves_the_foot_to_make_the_impulse_feasible(go1):
     robot, tables = go1
     s = UtilityScheduler(robot, tables, Params2(), 0.25)
