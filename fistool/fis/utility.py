@@ -149,8 +149,9 @@ def leg_touchdown_ratios(
     +-0.3 rad about standing reaches 1.57 where its healthy legs reach 1.14. As the reference
     it scaled the three healthy legs to 0.36, which moved their touchdown from 0.041 m to
     0.010 m ahead of the hip: the injury changed how the healthy legs walk, and all four trotted
-    in lockstep (22 steps each in 12 s). Now the healthy legs land where they do uninjured and
-    the injured leg makes the short contacts of the paper's Fig. 8 (27 steps against 14).
+    in lockstep (22 steps each over 8 s on a 0.4 m/s belt). Now the healthy legs land where
+    they do uninjured and the injured leg makes the short contacts of the paper's Fig. 8 (27
+    steps against 14).
     """
     reach = [attainable_ratio(tables, leg, direction) for leg in legs]
     span = [float(np.ptp(tables.x[tables.leg_index(leg)])) for leg in legs]
