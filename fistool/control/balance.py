@@ -77,10 +77,18 @@ def _fill_problem(
     gravity: FloatArray,
     inv_span: FloatArray,
     n_cone: int,
+    wrench: FloatArray,
+    scale: FloatArray,
+    horizontal_weight: float,
+    friction_force: float,
+    reg: float,
+    H: FloatArray,
+    g: FloatArray,
 ) -> None:
-    """The tick's part of the QP, in place: moment rows of ``A`` (``r_i x F_i`` over the
-    moment scale ``k``), torque rows of ``C`` and every row bound. Elementwise operations in
-    the order numpy did them, so the problem is bit for bit the same as before it was compiled."""
+    """The tick's QP, in place: moment rows of ``A`` (``r_i x F_i`` over the moment scale
+    ``k``), torque rows of ``C``, every row bound, and the cost ``H = A'^T A' + reg I``,
+    ``g = -A'^T b'`` of the wrench error, ``b' = wrench * scale`` and ``A'`` with its horizontal
+    rows weighted as :meth:`ForceQP.solve` says."""
     for i in range(r.shape[0]):
         x, y, z = r[i, 0], r[i, 1], r[i, 2]
         c = 3 * i
@@ -101,6 +109,32 @@ def _fill_problem(
         else:
             lo[nb + j] = (tau_lo[j] - gravity[j]) * inv_span[j]
             hi[nb + j] = (tau_hi[j] - gravity[j]) * inv_span[j]
+    # The horizontal force weighs `horizontal_weight` in walking, rising to 1 as the force
+    # asked nears what friction gives all feet: a push needs that force before the attitude.
+    kh = 1.0
+    if horizontal_weight < 1.0:
+        demand = math.hypot(wrench[0], wrench[1]) / friction_force
+        kh = (horizontal_weight + (1.0 - horizontal_weight) * min(demand, 1.0)) / horizontal_weight
+    m = A.shape[0]
+    As = np.empty_like(A)
+    b = np.empty(m)
+    for i in range(m):
+        f = kh if i < 2 else 1.0
+        b[i] = wrench[i] * scale[i] * f
+        for c in range(n):
+            As[i, c] = A[i, c] * f
+    for a in range(n):
+        acc = 0.0
+        for i in range(m):
+            acc += b[i] * As[i, a]
+        g[a] = -acc
+        for c in range(a, n):
+            acc = 0.0
+            for i in range(m):
+                acc += As[i, a] * As[i, c]
+            H[a, c] = acc
+            H[c, a] = acc
+        H[a, a] += reg
 
 
 def skew(r: FloatArray) -> FloatArray:
@@ -171,7 +205,9 @@ class ForceQP:
         for i in range(n_legs):
             self.A[0:3, 3 * i : 3 * i + 3] = np.diag(self.scale[:3] * self.mg)
         self._moment_scale = self.scale[3] * self.mg
-        self.reg = gains.regularization * np.eye(n)
+        self._reg = gains.regularization
+        self._H = np.zeros((n, n))  # the cost, filled each tick
+        self._g = np.zeros(n)
         self._sense = np.zeros(n + self.n_cone + nj + n_null, dtype=np.int32)
         self._lo = np.zeros(n + self.n_cone + nj + n_null)
         self._hi = np.zeros(n + self.n_cone + nj + n_null)
@@ -238,29 +274,19 @@ class ForceQP:
                 joint order.
             stance: per leg, whether it may push.
         """
-        A, C = self.A, self.C
+        A, C, H, g = self.A, self.C, self._H, self._g
         lo_b, hi_b, swing_joint = self._stance_bounds(stance)
         _fill_problem(
             A, C, self._lo, self._hi, r, self._moment_scale, J_act, self._torque_factor,
             lo_b, hi_b, swing_joint, tau_lo, tau_hi, gravity, self._inv_span, self.n_cone,
+            wrench, self.scale, self.gains.horizontal_force_weight, self._friction_force,
+            self._reg, H, g,
         )  # fmt: skip
         if self._short_legs:
             self._fill_null_rows(J_act, stance)
-        b = wrench * self.scale
-        hw = self.gains.horizontal_force_weight
-        if hw < 1.0:
-            # The horizontal force weighs hw in walking, rising to 1 as the force asked nears
-            # what friction gives all feet: a push needs that force before the attitude.
-            demand = math.hypot(wrench[0], wrench[1]) / self._friction_force
-            k = (hw + (1.0 - hw) * min(demand, 1.0)) / hw
-            A = A.copy()
-            A[:2] *= k
-            b[:2] *= k
-        H = A.T @ A + self.reg
-        g = -(b @ A)
         lo, hi = self._lo, self._hi
         if self.keep_problems:
-            self.last_problem = (H, g, C.copy(), lo.copy(), hi.copy())
+            self.last_problem = (H.copy(), g.copy(), C.copy(), lo.copy(), hi.copy())
         x, _, exitflag, info = daqp.solve(H, g, C, hi, lo, self._sense)
         self.last_iterations = int(info["iterations"])
         self.solved = exitflag > 0

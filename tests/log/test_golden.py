@@ -128,6 +128,15 @@ def values_differ(got: np.ndarray, want: np.ndarray) -> list[tuple[int, int, flo
     return [(int(i), int(j), float(got[i, j]), float(want[i, j])) for i, j in bad]
 
 
+def largest_move(got: np.ndarray, want: np.ndarray) -> float:
+    """The largest change of a value, as a share of its field's range (NaNs aside)."""
+    both = np.concatenate([got, want])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        span = np.maximum(np.nanmax(both, 0) - np.nanmin(both, 0), 1e-3)
+        return float(np.nanmax(np.nan_to_num(np.abs(got - want) / span)))
+
+
 @pytest.fixture(scope="module")
 def logs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     tmp = tmp_path_factory.mktemp("golden")
@@ -196,6 +205,15 @@ def regenerate(add_environment: bool) -> None:
             if bad:
                 sys.exit(f"{name}: values differ from the recorded ones ({len(bad)}): not added")
     else:
+        if GOLDEN_VALUES.exists():  # what moved, for the commit message
+            old_values = np.load(GOLDEN_VALUES)
+            for name, v in values.items():
+                if name in old_values and old_values[name].shape == v.shape:
+                    print(
+                        f"{name}: values moved by {largest_move(v, old_values[name]):.1e} of "
+                        "their range at most",
+                        file=sys.stderr,
+                    )
         np.savez_compressed(GOLDEN_VALUES, **values)
     GOLDEN.write_text(json.dumps(out, indent=2, sort_keys=True) + "\n")
     print(f"wrote {GOLDEN} for {env}", file=sys.stderr)
