@@ -7,12 +7,14 @@ second of each, their ratio, and where the loop's time goes (from a second run w
 patched in, which cost a few per cent of a tick; the ratio is from the untimed run).
 Both controllers: the clocked baseline trot, then the utility controller (areas and volumes),
 each against the same raw ``mj_step``. Start-up (model, tables, kernels) is not in the loop's
-time. Run: ``python benchmarks/bench_sim.py [SECONDS] [baseline|utility]`` (default 60, both).
+time. Raw and closed loop alternate in three rounds; the ratio is their median. Run:
+``python benchmarks/bench_sim.py [SECONDS] [baseline|utility]`` (default 60, both).
 """
 
 from __future__ import annotations
 
 import collections
+import statistics
 import sys
 import tempfile
 import time
@@ -100,20 +102,37 @@ def closed_loop(seconds: float, controller: str) -> tuple[float, dict[str, float
     return r.summary.realtime_factor, shares, size / 1e6
 
 
+#: Raw and closed-loop runs alternate in this many rounds, each of SECONDS / ROUNDS: a shared
+#: machine's speed drifts by tens of per cent within a minute, and a ratio of two runs far
+#: apart in time measures the drift as much as the code.
+ROUNDS = 3
+
+
 def main() -> None:
     seconds = float(sys.argv[1]) if len(sys.argv) > 1 else 60.0
     which = sys.argv[2:] or ["baseline", "utility"]
-    raw = raw_throughput(seconds)
-    print(f"raw mj_step:  {raw:6.1f} simulated s per wall s (1 kHz physics)")
+    part = seconds / ROUNDS
     for controller in which:
         untimed_loop(1.0, controller)  # warm-up: numba loads its cached kernels on first call
-        loop = untimed_loop(seconds, controller)
+        raws, loops = [], []
+        for _ in range(ROUNDS):
+            raws.append(raw_throughput(part))
+            loops.append(untimed_loop(part, controller))
+        ratios = sorted(lo / ra for lo, ra in zip(loops, raws, strict=True))
+        raw, loop = statistics.median(raws), statistics.median(loops)
         timed, shares, mb = closed_loop(seconds, controller)
         print(
-            f"{controller + ':':13s} {loop:6.1f} simulated s per wall s ({seconds:.0f} s go1 trot, "
-            f"500 Hz control, MCAP log {mb:.1f} MB = {mb * 60 / seconds:.1f} MB/min)"
+            f"raw mj_step:  {raw:6.1f} simulated s per wall s (1 kHz physics, median of {ROUNDS})"
         )
-        print(f"ratio:        {loop / raw * 100:6.1f} % of raw mj_step throughput")
+        print(
+            f"{controller + ':':13s} {loop:6.1f} simulated s per wall s ({seconds:.0f} s go1 trot "
+            f"in {ROUNDS} parts, 500 Hz control, MCAP log {mb:.1f} MB = "
+            f"{mb * 60 / seconds:.1f} MB/min)"
+        )
+        print(
+            f"ratio:        {statistics.median(ratios) * 100:6.1f} % of raw mj_step throughput "
+            f"(rounds: {', '.join(f'{r * 100:.1f}' for r in ratios)} %)"
+        )
         print(f"where the loop's time goes (a second run, timed: {timed:.1f} sim-s/s):")
         top = sorted(shares.items(), key=lambda kv: -kv[1] if not kv[0].startswith(" ") else 0)
         for k, v in top:

@@ -1,7 +1,7 @@
 """The leg controller: state in, joint torques out, once per control tick.
 
 Stance legs share the body wrench through :class:`~fistool.control.balance.ForceQP`; swing
-legs track :func:`~fistool.control.swing.swing_reference` with Cartesian PD plus gravity
+legs track :func:`~fistool.control.swing.swing_reference` (:func:`~fistool.control.swing.swing_force`) with Cartesian PD plus gravity
 feed-forward; a :class:`~fistool.control.gait.GaitScheduler` decides lift-offs and touchdown
 targets. A swing ends at foot contact after half its nominal time (early contact), or, when the
 ground is lower than expected, after the foot has reached down for a further half swing (that
@@ -32,7 +32,7 @@ from fistool.control.kinematics import Kinematics
 from fistool.control.params import ControllerParams, swing_time_for
 from fistool.control.state import STANCE, SWING, Command, RobotState, yaw_of
 from fistool.control.support import support_sway
-from fistool.control.swing import swing_reference
+from fistool.control.swing import swing_force
 from fistool.control.utility import UtilityScheduler
 from fistool.records import Field, RecordLayout, per_leg, prefixed
 from fistool.robot.model import RobotModel
@@ -89,7 +89,7 @@ def make_scheduler(robot: RobotModel, p: ControllerParams) -> tuple[GaitSchedule
 
 
 @numba.njit(cache=True)
-def _body_accelerations(
+def _body_wrench(
     ex: float,
     ey: float,
     ref_yaw: float,
@@ -115,13 +115,13 @@ def _body_accelerations(
     mass: float,
     ki_pitch: float,
     pitch_int: FloatArray,
+    Ig: FloatArray,
     wrench: FloatArray,
-    alpha: FloatArray,
 ) -> float:
-    """The body's PD accelerations from the position error ``(ex, ey)`` (m, world):
-    ``wrench[:3]`` the force (N), ``alpha`` the angular acceleration asked (rad/s^2, world;
-    times the inertia outside, with numpy's product). Returns the new yaw reference. Every
-    operation is the one the Python version did, in its order (bit-equal logs)."""
+    """The body wrench from PD on the position error ``(ex, ey)`` (m, world), height, velocity
+    and attitude: ``wrench[:3]`` the force (N), ``wrench[3:]`` the angular acceleration asked
+    (rad/s^2, world) times the centroidal inertia ``Ig`` (base frame) turned to the world,
+    ``R Ig R^T`` (N m). Returns the new yaw reference."""
     vcx, vcy = v_cmd[0], v_cmd[1]
     pz = pos[2]
     vx, vy, vz = vel[0], vel[1], vel[2]
@@ -146,6 +146,7 @@ def _body_accelerations(
     # Attitude error: rotation vector (small-angle) of R_des R^T, R_des the yaw reference;
     # the skew part of E = R_des R^T written out (R_des's last row is [0, 0, 1]).
     c, sn = math.cos(ref_yaw), math.sin(ref_yaw)
+    alpha = np.empty(3)
     e0 = 0.5 * (R[1, 2] - (sn * R[2, 0] + c * R[2, 1]))
     e1 = 0.5 * ((c * R[2, 0] - sn * R[2, 1]) - R[0, 2])
     e2 = 0.5 * ((sn * R[0, 0] + c * R[0, 1]) - (c * R[1, 0] - sn * R[1, 1]))
@@ -164,6 +165,13 @@ def _body_accelerations(
     wrench[0] = mass * ax
     wrench[1] = mass * ay
     wrench[2] = mass * (az + GRAVITY)
+    RI = R @ Ig
+    for i in range(3):
+        acc = 0.0
+        for j in range(3):
+            Iij = RI[i, 0] * R[j, 0] + RI[i, 1] * R[j, 1] + RI[i, 2] * R[j, 2]
+            acc += Iij * alpha[j]
+        wrench[3 + i] = acc
     return ref_yaw
 
 
@@ -376,7 +384,8 @@ class Controller:
             # survived 19 of 24 pushes of 2 N s/kg, against 22 with the moment alone).
             cx, cy, cz = kin.com.tolist()
             fp = kin.foot_pos.tolist()
-            for k, (fx, fy, fz) in F_swing.items():
+            for k, f in F_swing.items():
+                fx, fy, fz = f.tolist()
                 rx, ry, rz = fp[k][0] - cx, fp[k][1] - cy, fp[k][2] - cz
                 wrench[3] += ry * fz - rz * fy
                 wrench[4] += rz * fx - rx * fz
@@ -413,29 +422,22 @@ class Controller:
         scale = self._swing_scale
         return T if scale is None else T * float(scale[k])
 
-    def _swing_forces(self, ctx: GaitContext, T: float) -> dict[int, list[float]]:
+    def _swing_forces(self, ctx: GaitContext, T: float) -> dict[int, FloatArray]:
         """Each swing leg's Cartesian PD force on its foot (N, world) toward its reference on
         the way to its touchdown target (re-planned here, every tick)."""
         kin, t = self.kin, ctx.state.t_s
-        foot_pos, foot_vel = kin.foot_pos.tolist(), kin.foot_vel.tolist()
         kp = self.kp_swing
-        out: dict[int, list[float]] = {}
+        out: dict[int, FloatArray] = {}
         for k, st in enumerate(self.legs):
             if st.mode == STANCE:
                 continue
             if not st.plant:
                 st.target = self.scheduler.touchdown_target(ctx, k)
             Tk = self._swing_time(k, T)
-            phase = (t - st.since_s) / Tk
-            p_ref, v_ref = swing_reference(
-                st.liftoff_pos.tolist(), st.target.tolist(), phase, self.step_height, Tk
-            )
-            if phase > 1.0:  # ground lower than expected: keep reaching down
-                p_ref[2] -= (phase - 1.0) * Tk * 0.5
-                v_ref[2] = -0.5
-            kd = self.kd_swing[k]
-            p, v = foot_pos[k], foot_vel[k]
-            out[k] = [kp * (p_ref[i] - p[i]) + kd * (v_ref[i] - v[i]) for i in range(3)]
+            out[k] = swing_force(
+                st.liftoff_pos, st.target, (t - st.since_s) / Tk, self.step_height, Tk, kp,
+                self.kd_swing[k], kin.foot_pos[k], kin.foot_vel[k],
+            )  # fmt: skip
         return out
 
     def _update_sway(self, ctx: GaitContext) -> None:
@@ -448,9 +450,14 @@ class Controller:
         if nxt is None or self._ref_xy is None:
             self.sway[:] = 0.0
             return
-        if sum(st.mode == STANCE and st.landed for st in self.legs) < int(nxt.sum()):
+        n_next = int(nxt.sum())
+        down = 0
+        for st in self.legs:
+            if st.mode == STANCE and st.landed:
+                down += 1
+        if down < n_next:
             return  # fewer feet down than that support: they cannot move the CoM; hold
-        if int(nxt.sum()) < 3:
+        if n_next < 3:
             self.sway[:] = 0.0
             return
         feet = self.kin.foot_pos.copy()
@@ -488,16 +495,13 @@ class Controller:
         if self.support_margin_m is not None:
             sx, sy = self.sway.tolist()
             ex, ey = ex + sx, ey + sy
-        alpha = np.empty(3)
         wrench = np.empty(6)
-        self._ref_yaw = _body_accelerations(
+        self._ref_yaw = _body_wrench(
             ex, ey, self._ref_yaw, s.base_pos, s.base_lin_vel, s.base_ang_vel, v_cmd,
             cmd.yaw_rate_rps, kin.R, kin.foot_pos, np.array(stance), dt, self.base_height,
             g.kp_xy, g.kd_xy, lateral, kpl, kdl, g.kp_height, g.kd_height,
-            g.kp_att, g.kd_att, self.robot.mass_kg, g.ki_pitch, self._pitch_int, wrench, alpha,
+            g.kp_att, g.kd_att, self.robot.mass_kg, g.ki_pitch, self._pitch_int, self.Ig, wrench,
         )  # fmt: skip
-        I_world = kin.R @ self.Ig @ kin.R.T
-        wrench[3:] = I_world @ alpha
         return wrench
 
     def term_fields(self) -> list[Field]:

@@ -7,36 +7,70 @@ swing (foot placement is re-planned every tick); the reference then bends smooth
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
 
+#: Once a swing has run its time and the foot has not found the ground, the reference keeps
+#: reaching down at this speed, m/s (ground lower than expected).
+REACH_DOWN_MPS = 0.5
 
+
+@numba.njit(cache=True)
 def swing_reference(
-    p0: list[float], p1: list[float], phase: float, height_m: float, duration_s: float
-) -> tuple[list[float], list[float]]:
+    p0: FloatArray, p1: FloatArray, phase: float, height_m: float, duration_s: float
+) -> tuple[FloatArray, FloatArray]:
     """Position and velocity of the swing foot.
 
     Args:
-        p0: lift-off position ``[x, y, z]``, world, m.
-        p1: touchdown target ``[x, y, z]``, world, m.
+        p0: ``(3,)`` lift-off position, world, m.
+        p1: ``(3,)`` touchdown target, world, m.
         phase: elapsed fraction of the swing, clipped to [0, 1].
         height_m: apex height above the straight line from ``p0`` to ``p1``.
         duration_s: nominal swing time, s.
 
     Returns:
-        Position ``[x, y, z]`` (m) and velocity (m/s), world. Plain floats: this runs every
-        tick for every swing leg, where numpy's per-call cost would dominate.
+        ``(3,)`` position (m) and ``(3,)`` velocity (m/s), world.
     """
     t = min(max(phase, 0.0), 1.0)
     u = 1.0 - t
     s = t * t * t * (10.0 + t * (-15.0 + 6.0 * t))
     ds = 30.0 * t * t * u * u / duration_s
-    bell = 64.0 * t**3 * u**3
-    dbell = 64.0 * (3.0 * t * t * u**3 - 3.0 * t**3 * u * u) / duration_s
-    pos = [a + s * (b - a) for a, b in zip(p0, p1, strict=True)]
-    vel = [ds * (b - a) for a, b in zip(p0, p1, strict=True)]
+    t3, u3 = t * t * t, u * u * u
+    bell = 64.0 * t3 * u3
+    dbell = 64.0 * (3.0 * t * t * u3 - 3.0 * t3 * u * u) / duration_s
+    pos = np.empty(3)
+    vel = np.empty(3)
+    for i in range(3):
+        pos[i] = p0[i] + s * (p1[i] - p0[i])
+        vel[i] = ds * (p1[i] - p0[i])
     pos[2] += height_m * bell
     vel[2] += height_m * dbell
     return pos, vel
+
+
+@numba.njit(cache=True)
+def swing_force(
+    p0: FloatArray,
+    p1: FloatArray,
+    phase: float,
+    height_m: float,
+    duration_s: float,
+    kp: float,
+    kd: float,
+    foot_pos: FloatArray,
+    foot_vel: FloatArray,
+) -> FloatArray:
+    """``(3,)`` Cartesian PD force on a swing foot at ``foot_pos`` (m), ``foot_vel`` (m/s)
+    toward :func:`swing_reference` (N, world); past the swing's end (``phase > 1``) the
+    reference keeps reaching down at :data:`REACH_DOWN_MPS`."""
+    p_ref, v_ref = swing_reference(p0, p1, phase, height_m, duration_s)
+    if phase > 1.0:  # ground lower than expected: keep reaching down
+        p_ref[2] -= (phase - 1.0) * duration_s * REACH_DOWN_MPS
+        v_ref[2] = -REACH_DOWN_MPS
+    out = np.empty(3)
+    for i in range(3):
+        out[i] = kp * (p_ref[i] - foot_pos[i]) + kd * (v_ref[i] - foot_vel[i])
+    return out

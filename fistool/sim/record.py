@@ -12,6 +12,7 @@ import math
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, NamedTuple
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -29,11 +30,14 @@ NO_SURFACE = ""
 
 
 class TickWorld(NamedTuple):
-    """What the simulator saw and applied in one tick, for the log record."""
+    """What the simulator saw and applied in one tick, for the log record.
 
-    contact: list[bool]
-    force: list[list[float]]
-    surface: list[str]
+    ``contact``, ``force``, ``surface``: per foot, in contact, ground force on it (N, world)
+    and the label of the surface it touches (an index into :attr:`TickRecorder.labels`)."""
+
+    contact: NDArray[np.bool_]
+    force: FloatArray
+    surface: NDArray[np.intp]
     R: FloatArray
     cmd: Command
     speeds: list[float]
@@ -142,54 +146,117 @@ class TickRecorder:
         # record() fills the simulator's fields in one pass, in the order runner_fields()
         # declares them; tick_layout() puts them first, the controller's (ctrl.*) after.
         self._n_runner = sum(1 for c in L.columns if not c.startswith("ctrl."))
+        self._no_handle = np.full(3, math.nan)
+        n_legs = len(controller.robot.legs)
+        filled = 18 + 3 * n_joints + 11 * n_legs + 3 + len(belts) + 8 + (3 if leash else 0)
+        if filled != self._n_runner:  # _fill_runner_record and runner_fields disagree
+            raise AssertionError(f"the record kernel fills {filled} of {self._n_runner} fields")
 
     def record(
         self,
         qpos: FloatArray,
         qvel: FloatArray,
-        q: FloatArray,
-        qd: FloatArray,
+        q_adr: NDArray[np.intp],
+        qd_adr: NDArray[np.intp],
         tau: FloatArray,
         w: TickWorld,
     ) -> FloatArray:
-        """This tick's record: ``qpos``/``qvel`` the free base's MuJoCo state, ``q``/``qd``
-        the actuated joints'."""
-        R = w.R
-        yaw = math.atan2(R[1, 0], R[0, 0])
-        roll = math.atan2(R[2, 1], R[2, 2])
-        pitch = math.asin(max(-1.0, min(1.0, -R[2, 0])))
-        # The simulator's fields in layout order (checked in __init__), as one list of Python
-        # floats and one slice assignment: 25 numpy assignments cost three times as much.
-        vals: list[float] = qpos[0:7].tolist()
-        vals += (roll, pitch, yaw)
-        vals += qvel[0:3].tolist()
-        vals += (R @ qvel[3:6]).tolist()
-        vals += (w.v_over, w.v_surf)
-        vals += q.tolist()
-        vals += qd.tolist()
-        vals += tau.tolist()
+        """This tick's record: ``qpos``/``qvel`` MuJoCo's state, the actuated joints' at
+        ``q_adr``/``qd_adr`` in it."""
         kin = self.controller.kin
-        c, sn = math.cos(yaw), math.sin(yaw)
-        lab = self._label_of
-        for k, ((fx, fy, fz), (hx, hy, hz)) in enumerate(
-            zip(kin.foot_pos.tolist(), kin.hip_pos.tolist(), strict=True)
-        ):
-            dx, dy = fx - hx, fy - hy  # foot from hip, in the heading frame
-            vals.append(w.contact[k])
-            vals += w.force[k]
-            vals += (fx, fy, fz, c * dx + sn * dy, -sn * dx + c * dy, fz - hz)
-            vals.append(lab[w.surface[k]])
-        vals += (w.cmd.vx_mps, w.cmd.vy_mps, w.cmd.yaw_rate_rps)
-        vals += w.speeds
-        vals += w.f_ext.tolist()
-        vals += w.torque.tolist()
-        vals += (w.push_i, w.tension)
-        if self._leash:
-            vals += w.handle.tolist() if w.handle is not None else [math.nan] * 3
-        v = self.values
-        v[: self._n_runner] = vals
-        self.controller.write_terms(v)
-        return v
+        cmd = w.cmd
+        handle = w.handle if w.handle is not None else self._no_handle
+        _fill_runner_record(
+            self.values, qpos, qvel, q_adr, qd_adr, tau, w.R, w.v_over, w.v_surf,
+            kin.foot_pos, kin.hip_pos, w.contact, w.force, w.surface,
+            cmd.vx_mps, cmd.vy_mps, cmd.yaw_rate_rps, np.asarray(w.speeds, dtype=np.float64),
+            w.f_ext, w.torque,
+            w.push_i, w.tension, self._leash, handle,
+        )  # fmt: skip
+        self.controller.write_terms(self.values)
+        return self.values
+
+
+@numba.njit(cache=True)
+def _fill_runner_record(
+    v: FloatArray,
+    qpos: FloatArray,
+    qvel: FloatArray,
+    q_adr: NDArray[np.intp],
+    qd_adr: NDArray[np.intp],
+    tau: FloatArray,
+    R: FloatArray,
+    v_over: float,
+    v_surf: float,
+    foot_pos: FloatArray,
+    hip_pos: FloatArray,
+    contact: NDArray[np.bool_],
+    force: FloatArray,
+    surface: NDArray[np.intp],
+    vx: float,
+    vy: float,
+    yaw_rate: float,
+    speeds: FloatArray,
+    f_ext: FloatArray,
+    torque: FloatArray,
+    push_i: int,
+    tension: float,
+    leash: bool,
+    handle: FloatArray,
+) -> None:
+    """The simulator's fields of record ``v``, in the order :func:`runner_fields` declares
+    them (``TickRecorder`` puts them first; a test checks the order against the layout)."""
+    yaw = math.atan2(R[1, 0], R[0, 0])
+    roll = math.atan2(R[2, 1], R[2, 2])
+    pitch = math.asin(max(-1.0, min(1.0, -R[2, 0])))
+    i = 0
+    for j in range(7):
+        v[i] = qpos[j]
+        i += 1
+    v[i], v[i + 1], v[i + 2] = roll, pitch, yaw
+    i += 3
+    for j in range(3):
+        v[i] = qvel[j]
+        i += 1
+    for j in range(3):  # angular velocity: MuJoCo's is in the base frame
+        v[i] = R[j, 0] * qvel[3] + R[j, 1] * qvel[4] + R[j, 2] * qvel[5]
+        i += 1
+    v[i], v[i + 1] = v_over, v_surf
+    i += 2
+    for j in range(q_adr.shape[0]):
+        v[i] = qpos[q_adr[j]]
+        i += 1
+    for j in range(qd_adr.shape[0]):
+        v[i] = qvel[qd_adr[j]]
+        i += 1
+    for j in range(tau.shape[0]):
+        v[i] = tau[j]
+        i += 1
+    c, sn = math.cos(yaw), math.sin(yaw)
+    for k in range(foot_pos.shape[0]):
+        fx, fy, fz = foot_pos[k, 0], foot_pos[k, 1], foot_pos[k, 2]
+        dx, dy = fx - hip_pos[k, 0], fy - hip_pos[k, 1]  # foot from hip, in the heading frame
+        v[i] = 1.0 if contact[k] else 0.0
+        v[i + 1], v[i + 2], v[i + 3] = force[k, 0], force[k, 1], force[k, 2]
+        v[i + 4], v[i + 5], v[i + 6] = fx, fy, fz
+        v[i + 7] = c * dx + sn * dy
+        v[i + 8] = -sn * dx + c * dy
+        v[i + 9] = fz - hip_pos[k, 2]
+        v[i + 10] = surface[k]
+        i += 11
+    v[i], v[i + 1], v[i + 2] = vx, vy, yaw_rate
+    i += 3
+    for j in range(speeds.shape[0]):
+        v[i] = speeds[j]
+        i += 1
+    for j in range(3):
+        v[i + j] = f_ext[j]
+        v[i + 3 + j] = torque[j]
+    i += 6
+    v[i], v[i + 1] = push_i, tension
+    i += 2
+    if leash:
+        v[i], v[i + 1], v[i + 2] = handle[0], handle[1], handle[2]
 
 
 def schema_markdown() -> str:

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import mujoco
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -29,12 +30,23 @@ from fistool.robot.override import load_override
 from fistool.sim.contacts import count_steps
 from fistool.sim.disturbance import LeashModel, PushSchedule
 from fistool.sim.mjcf import compile_spec, pin_to_qpos, robot_spec, sim_index
-from fistool.sim.record import TickRecorder, TickWorld
+from fistool.sim.record import TickRecorder, TickWorld, surface_labels
 from fistool.sim.scenario import Scenario
 from fistool.sim.schedules import belt_speeds, command_at
 from fistool.sim.world import add_world, enable_belts, surface_at
 
 FloatArray = NDArray[np.float64]
+
+
+@numba.njit(cache=True)
+def _add_contact_force(
+    force: FloatArray, k: int, f6: FloatArray, frame: FloatArray, sign: float
+) -> None:
+    """Add contact force ``f6`` (normal, tangent 1, tangent 2 in the contact's ``frame``, on
+    geom 2; ``sign`` -1 for the force on geom 1) to foot ``k``'s, world."""
+    fn, f1, f2 = f6[0] * sign, f6[1] * sign, f6[2] * sign
+    for j in range(3):  # frame rows: normal, tangent 1, tangent 2 (world)
+        force[k, j] += fn * frame[j] + f1 * frame[3 + j] + f2 * frame[6 + j]
 
 
 class TickSink(Protocol):
@@ -160,9 +172,21 @@ class ScenarioRun:
             self.surface_of_geom[gid] = next(
                 s for s in self.surfaces if s.kind == "belt" and s.name == b.name
             )
+        # Surface labels as the log's records number them ('' none, then each surface once).
+        self.surface_labels = surface_labels([s.name for s in self.surfaces])
+        label = {name: i for i, name in enumerate(self.surface_labels)}
+        self._label_of_geom = {g: label[s.name] for g, s in self.surface_of_geom.items()}
+        self._ground_label = label.get("ground", 0)
+        n_legs = len(self.robot.legs)
+        self.contact = np.zeros(n_legs, dtype=bool)
+        self.force = np.zeros((n_legs, 3))
+        self.surface = np.zeros(n_legs, dtype=np.intp)
         self._world_list = self.world_geom.tolist()
         self._foot_of_list = self.foot_of_geom.tolist()
         self._f6 = np.zeros(6)
+        # The actuated joints' addresses in qpos and qvel (slices where contiguous: a copy)
+        self._q_adr = _as_slice(self.idx.qpos_adr)
+        self._qd_adr = _as_slice(self.idx.dof_adr)
         self._leg_names = self.robot.leg_names
         self._place_robot()
         self.controller = Controller(r, sc.controller, rate_hz=sc.rates.control_hz)
@@ -190,7 +214,7 @@ class ScenarioRun:
         mujoco.mj_forward(m, d)
 
     # One tick's state, as the robot's sensors would give it (plus optional noise).
-    def state(self, contact: list[bool]) -> RobotState:
+    def state(self, contact: NDArray[np.bool_]) -> RobotState:
         d, idx = self.d, self.idx
         R = d.xmat[idx.base_body_id].reshape(3, 3)
         s = RobotState(
@@ -199,9 +223,9 @@ class ScenarioRun:
             d.qpos[3:7].copy(),
             d.qvel[0:3].copy(),
             R @ d.qvel[3:6],
-            d.qpos[idx.qpos_adr],
-            d.qvel[idx.dof_adr],
-            np.array(contact),
+            d.qpos[self._q_adr],
+            d.qvel[self._qd_adr],
+            contact.copy(),
         )
         n = self.sc.sensor_noise
         if n.base_vel_mps or n.base_omega_rps or n.joint_pos_rad or n.joint_vel_rps:
@@ -212,24 +236,27 @@ class ScenarioRun:
             s.qd = s.qd + rng.normal(0, n.joint_vel_rps, s.qd.shape)
         return s
 
-    def contacts(self) -> tuple[list[bool], list[list[float]], list[str], str]:
-        """Per foot: in contact, ground force on it (world, N), surface name; and the name of a
-        non-foot robot geom touching the world ('' if none)."""
+    def contacts(self) -> str:
+        """Per foot, into :attr:`contact`, :attr:`force` and :attr:`surface`: in contact, the
+        ground force on it (world, N) and the label of the surface it touches (an index into
+        :attr:`surface_labels`). Returns the name of a non-foot robot geom touching the world
+        ('' if none)."""
         m, d = self.m, self.d
-        n_legs = len(self.robot.legs)
-        contact = [False] * n_legs
-        force = [[0.0, 0.0, 0.0] for _ in range(n_legs)]
-        surface = [""] * n_legs
+        contact, force, surface = self.contact, self.force, self.surface
+        contact[:] = False
+        force[:] = 0.0
+        surface[:] = 0
         bad = ""
         ncon = d.ncon
         if ncon == 0:
-            return contact, force, surface, bad
+            return bad
         f6 = self._f6
         g1s = d.contact.geom1[:ncon].tolist()
         g2s = d.contact.geom2[:ncon].tolist()
         world = self._world_list
         foot_of = self._foot_of_list
         frames = d.contact.frame
+        label_of = self._label_of_geom
         for i in range(ncon):
             g1, g2 = g1s[i], g2s[i]
             w1 = world[g1]
@@ -241,18 +268,10 @@ class ScenarioRun:
                 bad = bad or mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, rg) or f"geom {rg}"
                 continue
             mujoco.mj_contactForce(m, d, i, f6)
-            c0, c1, c2 = f6[:3].tolist()
-            fn, f1, f2 = c0 * sign, c1 * sign, c2 * sign
-            # Contact frame rows: normal, tangent 1, tangent 2 (world); the force on geom 2.
-            n0, n1, n2, a0, a1, a2, b0, b1, b2 = frames[i].tolist()
-            fk = force[k]
-            fk[0] += fn * n0 + f1 * a0 + f2 * b0
-            fk[1] += fn * n1 + f1 * a1 + f2 * b1
-            fk[2] += fn * n2 + f1 * a2 + f2 * b2
+            _add_contact_force(force, k, f6, frames[i], sign)
             contact[k] = True
-            s = self.surface_of_geom.get(wg)
-            surface[k] = s.name if s is not None else "ground"
-        return contact, force, surface, bad
+            surface[k] = label_of.get(wg, self._ground_label)
+        return bad
 
     def run(
         self,
@@ -312,7 +331,8 @@ class ScenarioRun:
                     summary.interrupted = True
                     break
                 t = d.time
-                contact, force, surface, bad = self.contacts()
+                bad = self.contacts()
+                contact = self.contact
                 # Fall?
                 bx, by, bz = d.qpos[0:3].tolist()
                 under = self.surfaces[surface_at(self.surfaces, bx, by)]
@@ -357,8 +377,8 @@ class ScenarioRun:
                 if recorder is not None:
                     world = TickWorld(
                         contact,
-                        force,
-                        surface,
+                        self.force,
+                        self.surface,
                         R,
                         cmd,
                         speeds,
@@ -370,9 +390,7 @@ class ScenarioRun:
                         v_surf,
                         float(v_over),
                     )
-                    rec = recorder.record(
-                        d.qpos, d.qvel, d.qpos[idx.qpos_adr], d.qvel[idx.dof_adr], tau, world
-                    )
+                    rec = recorder.record(d.qpos, d.qvel, idx.qpos_adr, idx.dof_adr, tau, world)
                     sink.tick(t, rec)
                     if t >= next_flush:
                         sink.flush()
@@ -454,6 +472,12 @@ class ScenarioRun:
         imgs = [Image.fromarray(f) for f in frames]
         imgs[0].save(path, save_all=True, append_images=imgs[1:], duration=33, loop=0)
         summary.notes.append(f"video: {len(imgs)} frames written to {path}")
+
+
+def _as_slice(idx: NDArray[np.int64]) -> slice | NDArray[np.int64]:
+    if len(idx) and (np.diff(idx) == 1).all():
+        return slice(int(idx[0]), int(idx[0]) + len(idx))
+    return idx
 
 
 def run_scenario(

@@ -16,7 +16,7 @@ from tests.control.standing import standing_state
 
 
 def test_swing_reference_endpoints_apex_and_velocity():
-    p0, p1 = [0.0, 0.1, 0.02], [0.2, 0.12, 0.02]
+    p0, p1 = np.array([0.0, 0.1, 0.02]), np.array([0.2, 0.12, 0.02])
     T, h = 0.25, 0.06
     p, v = swing_reference(p0, p1, 0.0, h, T)
     np.testing.assert_allclose(p, p0)
@@ -169,7 +169,8 @@ def test_the_stance_feet_are_asked_for_what_a_swing_leg_takes(reaction):
         )
         c._swing_forces = lambda *a, _f=forces, _on=on: swing.__setitem__(_on, _f(*a)) or swing[_on]
         c.step(s, Command())
-    assert swing[True].keys() == {0} and swing[True][0] == swing[False][0]
+    assert swing[True].keys() == {0}
+    np.testing.assert_array_equal(swing[True][0], swing[False][0])
     F = np.array(swing[True][0])
     assert np.linalg.norm(F) > 10.0  # N
     r = c.kin.foot_pos[0] - c.kin.com
