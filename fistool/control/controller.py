@@ -175,6 +175,48 @@ def _body_wrench(
     return ref_yaw
 
 
+@numba.njit(cache=True)
+def _add_swing_moments(
+    wrench: FloatArray,
+    F_swing: FloatArray,
+    swing: NDArray[np.bool_],
+    foot_pos: FloatArray,
+    com: FloatArray,
+) -> None:
+    """Add to ``wrench[3:]`` the moment about the CoM each swing leg takes from the body,
+    ``(foot - CoM) x F`` for its foot force ``F_swing[k]``, N m, world."""
+    for k in range(swing.shape[0]):
+        if swing[k]:
+            fx, fy, fz = F_swing[k, 0], F_swing[k, 1], F_swing[k, 2]
+            rx, ry, rz = foot_pos[k, 0] - com[0], foot_pos[k, 1] - com[1], foot_pos[k, 2] - com[2]
+            wrench[3] += ry * fz - rz * fy
+            wrench[4] += rz * fx - rx * fz
+            wrench[5] += rx * fy - ry * fx
+
+
+@numba.njit(cache=True)
+def _joint_torques(
+    gravity: FloatArray,
+    forces: FloatArray,
+    F_swing: FloatArray,
+    swing: NDArray[np.bool_],
+    J_act: FloatArray,
+    tau_lo: FloatArray,
+    tau_hi: FloatArray,
+    tau: FloatArray,
+) -> None:
+    """One torque map for all legs, clipped to the limits: ``tau = g + J^T F`` with ``F``
+    minus the ground force on stance feet and the swing PD's force on swing feet."""
+    n_legs = swing.shape[0]
+    for j in range(tau.shape[0]):
+        acc = 0.0
+        for k in range(n_legs):
+            for i in range(3):
+                f = F_swing[k, i] if swing[k] else -forces[k, i]
+                acc += f * J_act[3 * k + i, j]
+        tau[j] = min(max(gravity[j] + acc, tau_lo[j]), tau_hi[j])
+
+
 def term_fields(
     legs: tuple[str, ...], sched_leg: list[Field], sched_gait: list[Field]
 ) -> list[Field]:
@@ -275,6 +317,7 @@ class Controller:
         self._ref_yaw = 0.0
         self._wrench = np.zeros(6)
         self._forces = np.zeros((n_legs, 3))
+        self._swing = np.zeros(n_legs, dtype=bool)  # legs in swing, this tick
         self._t = 0.0
         self._swing_scale: FloatArray | None = getattr(self.scheduler, "swing_scale", None)
 
@@ -373,8 +416,9 @@ class Controller:
         if self.support_margin_m is not None:
             self._update_sway(ctx)
         F_swing = self._swing_forces(ctx, T)
+        swing = self._swing
         wrench = self._body_wrench(s, v_cmd, cmd, stance_mask)
-        if self.p.swing_reaction and F_swing:
+        if self.p.swing_reaction:
             # What the swing legs take from the body, the stance feet must give as well: a leg
             # driven by force F at its foot takes the moment (foot - CoM) x F, mostly its hip
             # torque's reaction, a pitch. Without it the body met each swing's pitch only once
@@ -382,14 +426,7 @@ class Controller:
             # weight in walking, and in a recovery step it is mostly a foot pressing on the
             # ground or joints at their limits, not momentum (with it anymal_c's clocked trot
             # survived 19 of 24 pushes of 2 N s/kg, against 22 with the moment alone).
-            cx, cy, cz = kin.com.tolist()
-            fp = kin.foot_pos.tolist()
-            for k, f in F_swing.items():
-                fx, fy, fz = f.tolist()
-                rx, ry, rz = fp[k][0] - cx, fp[k][1] - cy, fp[k][2] - cz
-                wrench[3] += ry * fz - rz * fy
-                wrench[4] += rz * fx - rx * fz
-                wrench[5] += rx * fy - ry * fx
+            _add_swing_moments(wrench, F_swing, swing, kin.foot_pos, kin.com)
         gravity = kin.gravity
         if any(stance_mask):
             forces = self.qp.solve(
@@ -403,16 +440,8 @@ class Controller:
             )
         else:
             forces = np.zeros((len(self.legs), 3))
-        # One torque map for all legs: tau = g + J^T F with F = -(ground force) on stance feet
-        # and the swing PD's virtual force on swing feet.
-        F_all = -forces
-        for k, f in F_swing.items():
-            F_all[k] = f
-        tau = gravity + F_all.ravel() @ kin.J_act
-        np.minimum(
-            np.maximum(tau, self.tau_lo, out=tau), self.tau_hi, out=tau
-        )  # np.clip: 10x slower
-        self.tau = tau
+        tau = self.tau = np.empty(len(gravity))
+        _joint_torques(gravity, forces, F_swing, swing, kin.J_act, self.tau_lo, self.tau_hi, tau)
         self._wrench, self._forces, self._t = wrench, forces, t
         return tau
 
@@ -422,14 +451,17 @@ class Controller:
         scale = self._swing_scale
         return T if scale is None else T * float(scale[k])
 
-    def _swing_forces(self, ctx: GaitContext, T: float) -> dict[int, FloatArray]:
-        """Each swing leg's Cartesian PD force on its foot (N, world) toward its reference on
-        the way to its touchdown target (re-planned here, every tick)."""
+    def _swing_forces(self, ctx: GaitContext, T: float) -> FloatArray:
+        """``(n_legs, 3)`` each swing leg's Cartesian PD force on its foot (N, world) toward
+        its reference on the way to its touchdown target (re-planned here, every tick); zero
+        on stance legs. Which legs swing is left in ``self._swing``."""
         kin, t = self.kin, ctx.state.t_s
         kp = self.kp_swing
-        out: dict[int, FloatArray] = {}
+        out = np.zeros((len(self.legs), 3))
+        swing = self._swing
         for k, st in enumerate(self.legs):
-            if st.mode == STANCE:
+            swing[k] = st.mode != STANCE
+            if not swing[k]:
                 continue
             if not st.plant:
                 st.target = self.scheduler.touchdown_target(ctx, k)

@@ -169,7 +169,7 @@ def test_the_stance_feet_are_asked_for_what_a_swing_leg_takes(reaction):
         )
         c._swing_forces = lambda *a, _f=forces, _on=on: swing.__setitem__(_on, _f(*a)) or swing[_on]
         c.step(s, Command())
-    assert swing[True].keys() == {0}
+    assert (np.flatnonzero(np.abs(swing[True]).sum(1)) == [0]).all()
     np.testing.assert_array_equal(swing[True][0], swing[False][0])
     F = np.array(swing[True][0])
     assert np.linalg.norm(F) > 10.0  # N
