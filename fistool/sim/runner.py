@@ -318,7 +318,7 @@ class ScenarioRun:
         next_progress = 0.0
         next_frame = 0.0
         base_body = idx.base_body_id
-        act = idx.actuator_ids
+        act = _as_slice(np.asarray(idx.actuator_ids))
         belts = sc.world.belts
         wall0 = time.perf_counter()
         t = 0.0
@@ -354,7 +354,8 @@ class ScenarioRun:
                 tau = self.controller.step(s, cmd)
                 d.ctrl[act] = tau
                 R = d.xmat[base_body].reshape(3, 3)
-                yaw = math.atan2(R[1, 0], R[0, 0])
+                r00, _, _, r10 = d.xmat[base_body, :4].tolist()
+                yaw = math.atan2(r10, r00)
                 f_push, push_i = self.pushes.force(tick, yaw)
                 f_ext = f_push.copy()
                 torque = np.zeros(3)
@@ -372,8 +373,9 @@ class ScenarioRun:
                 b_i = self._belt_of_surface.get(under.name) if under.kind == "belt" else None
                 v_surf = -speeds[b_i] if b_i is not None else 0.0
                 c, sn = math.cos(yaw), math.sin(yaw)
-                v_over = (d.qvel[0] - v_surf) * c + d.qvel[1] * sn
-                distance += float(v_over) * dt
+                vx, vy = d.qvel[:2].tolist()
+                v_over = (vx - v_surf) * c + vy * sn
+                distance += v_over * dt
                 if recorder is not None:
                     world = TickWorld(
                         contact,
@@ -388,7 +390,7 @@ class ScenarioRun:
                         tension,
                         handle,
                         v_surf,
-                        float(v_over),
+                        v_over,
                     )
                     rec = recorder.record(d.qpos, d.qvel, idx.qpos_adr, idx.dof_adr, tau, world)
                     sink.tick(t, rec)
