@@ -482,7 +482,7 @@ class Controller:
         if nxt is None or self._ref_xy is None:
             self.sway[:] = 0.0
             return
-        n_next = int(nxt.sum())
+        n_next = nxt.tolist().count(True)
         down = 0
         for st in self.legs:
             if st.mode == STANCE and st.landed:

@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Protocol
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -116,24 +117,45 @@ def raibert_target(ctx: GaitContext, leg: int, gain: float, max_step_m: float) -
     """
     s, kin = ctx.state, ctx.kin
     status = ctx.legs[leg]
-    remaining = max(ctx.swing_time_s - (s.t_s - status.since_s), 0.0)
-    vx, vy, _ = s.base_lin_vel.tolist()
-    hx, hy, _ = kin.hip_pos[leg].tolist()
-    c, sn = float(kin.R[0, 0]), float(kin.R[1, 0])
+    target = np.empty(3)
+    _raibert(
+        ctx.swing_time_s - (s.t_s - status.since_s), s.base_lin_vel, kin.hip_pos[leg], kin.R,
+        kin.robot.legs[leg].foot_offset_y, ctx.surface_vel, ctx.v_cmd_world,
+        gain * (ctx.hip_height_m / GRAVITY) ** 0.5, 0.5 * ctx.stance_time_s, max_step_m,
+        float(status.liftoff_pos[2]), target,
+    )  # fmt: skip
+    return target
+
+
+@numba.njit(cache=True)
+def _raibert(
+    remaining: float,
+    v: FloatArray,
+    hip: FloatArray,
+    R: FloatArray,
+    off_y: float,
+    v_surface: FloatArray,
+    v_cmd: FloatArray,
+    k: float,
+    half_stance: float,
+    max_step_m: float,
+    z: float,
+    target: FloatArray,
+) -> None:
+    """:func:`raibert_target` into ``target``: ``remaining`` swing time (s, clipped at 0),
+    ``k`` the velocity-error gain (s), ``half_stance`` half the stance time (s)."""
+    remaining = max(remaining, 0.0)
+    vx, vy = v[0], v[1]
+    c, sn = R[0, 0], R[1, 0]
     norm = (c * c + sn * sn) ** 0.5 or 1.0
-    off_y = kin.robot.legs[leg].foot_offset_y
-    hx += vx * remaining - sn / norm * off_y
-    hy += vy * remaining + c / norm * off_y
-    sx, sy, _ = ctx.surface_vel.tolist()
-    cx, cy, _ = ctx.v_cmd_world.tolist()
-    k = gain * (ctx.hip_height_m / GRAVITY) ** 0.5
-    half = 0.5 * ctx.stance_time_s
-    dx = half * (vx - sx) + k * (vx - cx)
-    dy = half * (vy - sy) + k * (vy - cy)
+    hx = hip[0] + vx * remaining - sn / norm * off_y
+    hy = hip[1] + vy * remaining + c / norm * off_y
+    dx = half_stance * (vx - v_surface[0]) + k * (vx - v_cmd[0])
+    dy = half_stance * (vy - v_surface[1]) + k * (vy - v_cmd[1])
     n = (dx * dx + dy * dy) ** 0.5
     if n > max_step_m:
         dx, dy = dx * max_step_m / n, dy * max_step_m / n
-    return np.array([hx + dx, hy + dy, float(status.liftoff_pos[2])])
+    target[0], target[1], target[2] = hx + dx, hy + dy, z
 
 
 def _side_ranks(hips: FloatArray) -> list[tuple[int, int, int]]:
@@ -228,7 +250,7 @@ class ClockedScheduler:
         out = []
         for i, off in enumerate(self.offsets):
             x = t / self.period - off
-            cycle = int(np.floor(x))
+            cycle = math.floor(x)
             if cycle >= 0 and cycle != self.last_cycle[i] and ctx.legs[i].mode == STANCE:
                 self.last_cycle[i] = cycle
                 out.append(i)

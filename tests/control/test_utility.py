@@ -406,8 +406,15 @@ def test_the_compiled_kernels_decide_as_their_python_source(go1, monkeypatch):
         return out
 
     compiled = run()
-    for name in ("_liftoffs_tick", "_touchdown_tick"):
-        monkeypatch.setattr(ut, name, getattr(ut, name).py_func)
+    # The kernels in Python, on the same arrays (the fields of the scheduler's KernelData).
+    from fistool.control.utility.onset import _liftoffs_tick
+    from fistool.control.utility.structs import kernel_args
+    from fistool.control.utility.touchdown import _touchdown_tick
+
+    for name, kernel in (("liftoffs_tick", _liftoffs_tick), ("touchdown_tick", _touchdown_tick)):
+        monkeypatch.setattr(
+            ut, name, lambda d, *tick, k=kernel: k.py_func(*kernel_args(d, k), *tick)
+        )
     python = run()
     assert sum(len(a[0]) for a in compiled) > 20  # lift-offs were decided, not only holds
     for a, b in zip(compiled, python, strict=True):

@@ -4,6 +4,7 @@ compiled tick that applies the layers to every stance leg."""
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numba
 import numpy as np
@@ -23,6 +24,7 @@ from fistool.control.utility.rules import (
     TOGETHER_FRAC,
     FloatArray,
 )
+from fistool.control.utility.structs import KernelData
 from fistool.fis.query import utilities_kernel, utilities_kernel_3d
 
 
@@ -510,3 +512,68 @@ def _liftoffs_tick(
         caught[out[i]] = captured[out[i]]
         swing_scale[out[i]] = par["capture_swing_frac"] if captured[out[i]] else 1.0
     return n_out
+
+
+@numba.njit(cache=True)
+def liftoffs_tick(
+    d: KernelData,
+    t: Any,
+    R: Any,
+    com: Any,
+    foot_pos: Any,
+    hip_pos: Any,
+    base_vel: Any,
+    surface_vel: Any,
+    v_cmd: Any,
+    swing: Any,
+    landed: Any,
+    since_s: Any,
+    out: Any,
+) -> int:
+    """:func:`_liftoffs_tick` with its groups from one :class:`~fistool.control.utility.structs.
+    KernelData` (one argument to unbox instead of ~45)."""
+    return _liftoffs_tick(
+        d.u_dims,
+        d.u_C2,
+        d.u_C3,
+        d.u_x0,
+        d.u_delta,
+        d.u_N,
+        d.tl,
+        d.x_min,
+        d.x_max,
+        d.margin_x,
+        d.delta,
+        d.neighbours,
+        d.side,
+        d.off_y,
+        d.prm,
+        d.state,
+        d.since_ref,
+        d.td_x,
+        d.x,
+        d.U,
+        d.Us,
+        d.u_bar_k,
+        d.miss,
+        d.rule,
+        d.partners,
+        d.plants,
+        d.swing_dir,
+        d.caught,
+        d.swing_scale,
+        d.lo_cache,
+        d.rec,
+        t,
+        R,
+        com,
+        foot_pos,
+        hip_pos,
+        base_vel,
+        surface_vel,
+        v_cmd,
+        swing,
+        landed,
+        since_s,
+        out,
+    )

@@ -5,13 +5,14 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from fistool.control.gait import GaitContext
 from fistool.control.params import UtilityParams
 from fistool.control.state import STANCE, SWING
-from fistool.control.utility.onset import _liftoffs_tick
+from fistool.control.utility.onset import liftoffs_tick
 from fistool.control.utility.recovery import _liftoff_x
 from fistool.control.utility.rules import (
     RECOVERY_FIELDS,
@@ -25,10 +26,11 @@ from fistool.control.utility.structs import (
     LegGeometry,
     SweepTables,
     UtilityTables,
+    kernel_data,
     new_state,
     tick_params,
 )
-from fistool.control.utility.touchdown import _touchdown_tick
+from fistool.control.utility.touchdown import touchdown_tick
 from fistool.errors import ParameterError
 from fistool.fis.query import FISQuery
 from fistool.fis.sets import BACKWARD, FORWARD
@@ -46,7 +48,8 @@ FRESH_SUPPORT_SWINGS = 0.5
 class UtilityScheduler:
     """Swing onset and touchdown from the FIS tables (see the module docstring).
 
-    The per-tick work runs compiled (:func:`_liftoffs_tick`, :func:`_touchdown_tick`) on state
+    The per-tick work runs compiled (:func:`_liftoffs_tick`, :func:`_touchdown_tick`, called with
+    their arrays in one :class:`~fistool.control.utility.structs.KernelData`) on state
     kept in arrays here; the methods are the :class:`~fistool.control.gait.GaitScheduler`
     interface and the logged terms.
     """
@@ -188,6 +191,7 @@ class UtilityScheduler:
             self.rule, self.partners, self._plants, self._swing_dir, self._caught,
             self.swing_scale, self._lo_cache, self._rec,
         )  # fmt: skip
+        self._kd = kernel_data(self._ut, self._sw, self._legs, self._prm, self._st, self._dec)
         self.notes = self._threshold_notes()
 
     def _threshold_notes(self) -> list[str]:
@@ -245,8 +249,8 @@ class UtilityScheduler:
         swing = np.array([st.mode == SWING for st in legs])
         landed = np.array([st.landed for st in legs])
         since = np.array([st.since_s for st in legs])
-        n_out = _liftoffs_tick(
-            *self._ut, *self._legs, self._prm, self._st, *self._dec,
+        n_out = liftoffs_tick(
+            self._kd,
             s.t_s, kin.R, kin.com, kin.foot_pos, kin.hip_pos, s.base_lin_vel, ctx.surface_vel,
             ctx.v_cmd_world, swing, landed, since,
             self._out,
@@ -316,15 +320,15 @@ class UtilityScheduler:
 
     def plants(self, ctx: GaitContext) -> list[int]:
         """Swinging legs the workspace rule (layer 4) asks to plant now."""
-        return np.flatnonzero(self._plants).tolist()
+        return [k for k, p in enumerate(self._plants.tolist()) if p]
 
     def touchdown_target(self, ctx: GaitContext, leg: int) -> FloatArray:
         s, legs = ctx.state, ctx.legs
         st = legs[leg]
         stance = np.array([lg.mode == STANCE and lg.landed for lg in legs])
         target = np.empty(3)
-        _touchdown_tick(
-            *self._sw, *self._legs, self._prm, self._st, *self._dec,
+        touchdown_tick(
+            self._kd,
             leg, s.t_s, st.since_s, float(st.liftoff_pos[2]), s.base_lin_vel, ctx.kin.hip_pos,
             ctx.v_cmd_world, stance, target,
         )  # fmt: skip
@@ -368,15 +372,53 @@ class UtilityScheduler:
             "x_hip",
             "touchdown_ref_x",
         )
-        self._c_arrays = [c(f"{p}.{n}") for n in names]
-        self._c_rec = c(f"{p}.recovery.*")
-        self._c_gait = c(f"{gait_prefix}.*")
+        self._c_arrays = np.array([c(f"{p}.{n}") for n in names], dtype=np.intp)
+        self._c_rec = c(f"{p}.recovery.*").astype(np.intp)
+        self._c_gait = c(f"{gait_prefix}.*").astype(np.intp)
 
     def write_terms(self, v: FloatArray) -> None:
-        # One fancy assignment per field (1.1 us for all seven) beats stacking them (4 us).
-        arrays = (self.U, self.Us, self.u_bar_k, self.miss, self.rule, self.x, self.td_x)
-        for cols, a in zip(self._c_arrays, arrays, strict=True):
-            v[cols] = a
-        v[self._c_rec] = self._rec.ravel()
         v_rel, _, direction, dt, _, _ = self._st[0].item()  # one record read, not three
-        v[self._c_gait] = (direction, v_rel, dt, self._plants.sum())
+        _write_utility_terms(
+            v, self._c_arrays, self.U, self.Us, self.u_bar_k, self.miss, self.rule, self.x,
+            self.td_x, self._c_rec, self._rec, self._c_gait, direction, v_rel, dt, self._plants,
+        )  # fmt: skip
+
+
+@numba.njit(cache=True)
+def _write_utility_terms(
+    v: FloatArray,
+    c_arrays: NDArray[np.intp],
+    U: FloatArray,
+    Us: FloatArray,
+    u_bar: FloatArray,
+    miss: FloatArray,
+    rule: NDArray[np.int64],
+    x: FloatArray,
+    td_x: FloatArray,
+    c_rec: NDArray[np.intp],
+    rec: FloatArray,
+    c_gait: NDArray[np.intp],
+    direction: float,
+    v_rel: float,
+    dt: float,
+    plants: NDArray[np.bool_],
+) -> None:
+    """The scheduler's fields of record ``v``: per leg at ``c_arrays`` (rows in the order
+    :meth:`UtilityScheduler.bind_terms` names them), recovery terms at ``c_rec``, gait-wide
+    at ``c_gait``."""
+    for k in range(U.shape[0]):
+        v[c_arrays[0, k]] = U[k]
+        v[c_arrays[1, k]] = Us[k]
+        v[c_arrays[2, k]] = u_bar[k]
+        v[c_arrays[3, k]] = miss[k]
+        v[c_arrays[4, k]] = rule[k]
+        v[c_arrays[5, k]] = x[k]
+        v[c_arrays[6, k]] = td_x[k]
+    flat = rec.ravel()
+    for i in range(c_rec.shape[0]):
+        v[c_rec[i]] = flat[i]
+    n_plants = 0
+    for k in range(plants.shape[0]):
+        if plants[k]:
+            n_plants += 1
+    v[c_gait[0]], v[c_gait[1]], v[c_gait[2]], v[c_gait[3]] = direction, v_rel, dt, n_plants

@@ -9,18 +9,22 @@ arrays read through hand-kept index constants, ``prm[P_U_BAR]``, ``st[S_DIRECTIO
 The arrays come in named groups, ``NamedTuple`` s the scheduler holds: :class:`UtilityTables`,
 :class:`SweepTables`, :class:`LegGeometry`, :class:`Decisions` and, per tick, :class:`Tick`.
 A kernel takes them unpacked, ``kernel(*tables, *legs, params, state, *decisions, ...)``, its
-parameters named as the groups' fields (``tests/control/test_utility.py`` checks the order):
-numba types and unboxes flat arrays about ten times faster than tuples of them (13.9 us
-against 2 us a call with these groups, measured), and the tick has a 50 us budget.
+parameters named as the groups' fields (``tests/control/test_utility.py`` checks the order).
+The scheduler calls it through a compiled wrapper that takes all of them as one
+:class:`KernelData` (a numba ``StructRef`` holding the same arrays, built once per run) plus
+the tick's own values: numba unboxes every argument at every call, 9.4 us for 50 arrays
+against 1 us for one structure (measured), and the tick has a 50 us budget.
 
 Table arrays index legs in the tables' order (``LegGeometry.tl`` maps leg order to it).
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
+from numba.core import types
+from numba.experimental import structref
 from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
@@ -158,3 +162,59 @@ class Tick(NamedTuple):
     swing: BoolArray  # (n,) legs in swing
     landed: BoolArray  # (n,) stance legs whose foot has found the ground
     since_s: FloatArray  # (n,) when each leg's mode began, s
+
+
+#: What :class:`KernelData` holds, by name: the fields of every group a kernel takes.
+KERNEL_DATA_FIELDS = (
+    *UtilityTables._fields,
+    *SweepTables._fields,
+    *LegGeometry._fields,
+    "prm",
+    "state",
+    *Decisions._fields,
+)
+
+
+@structref.register
+class KernelDataType(types.StructRef):
+    """numba's type of :class:`KernelData`."""
+
+    def preprocess_fields(self, fields: Any) -> tuple[tuple[str, Any], ...]:
+        return tuple((name, types.unliteral(t)) for name, t in fields)
+
+
+class KernelData(structref.StructRefProxy):
+    """The groups' arrays and constants in one compiled structure (fields
+    :data:`KERNEL_DATA_FIELDS`), shared with the scheduler: the arrays are the same buffers,
+    so what a kernel writes the scheduler reads. Build it with :func:`kernel_data`."""
+
+    args: tuple[Any, ...]  # the fields in order, for a Python-mode call of a kernel
+
+
+structref.define_proxy(KernelData, KernelDataType, list(KERNEL_DATA_FIELDS))
+
+
+def kernel_data(
+    tables: UtilityTables,
+    sweep: SweepTables,
+    legs: LegGeometry,
+    prm: NDArray[np.void],
+    state: NDArray[np.void],
+    decisions: Decisions,
+) -> KernelData:
+    """One :class:`KernelData` of the groups (the arrays are shared, not copied)."""
+    args = (*tables, *sweep, *legs, prm, state, *decisions)
+    d = KernelData(*args)
+    d.args = args
+    return d
+
+
+def kernel_args(d: KernelData, kernel: Any) -> tuple[Any, ...]:
+    """The fields of ``d`` that compiled ``kernel`` takes, in its parameters' order (its
+    leading parameters are named as the groups' fields): a Python-mode call,
+    ``kernel.py_func(*kernel_args(d, kernel), *tick)``, as the cross-check test makes."""
+    import inspect
+
+    fields = dict(zip(KERNEL_DATA_FIELDS, d.args, strict=True))
+    names = list(inspect.signature(kernel.py_func).parameters)
+    return tuple(fields[n] for n in names if n in fields)

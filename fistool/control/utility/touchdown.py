@@ -4,6 +4,7 @@ capture point, as a world target for the swinging foot."""
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numba
 import numpy as np
@@ -14,6 +15,7 @@ from fistool.control.utility.rules import (
     GRAVITY,
     FloatArray,
 )
+from fistool.control.utility.structs import KernelData
 
 
 @numba.njit(cache=True)
@@ -98,3 +100,65 @@ def _touchdown_tick(
     target[0] = hx + c * x_td - sn * y_td
     target[1] = hy + sn * x_td + c * y_td
     target[2] = liftoff_z
+
+
+@numba.njit(cache=True)
+def touchdown_tick(
+    d: KernelData,
+    leg: Any,
+    t: Any,
+    since_leg: Any,
+    liftoff_z: Any,
+    base_vel: Any,
+    hip_pos: Any,
+    v_cmd: Any,
+    stance: Any,
+    target: Any,
+) -> None:
+    """:func:`_touchdown_tick` with its groups from one :class:`~fistool.control.utility.structs.
+    KernelData` (one argument to unbox instead of ~45)."""
+    return _touchdown_tick(
+        d.H,
+        d.x0t,
+        d.deltat,
+        d.N,
+        d.normals,
+        d.td_nominal,
+        d.area,
+        d.xnodes,
+        d.xnodes_u,
+        d.tl,
+        d.x_min,
+        d.x_max,
+        d.margin_x,
+        d.delta,
+        d.neighbours,
+        d.side,
+        d.off_y,
+        d.prm,
+        d.state,
+        d.since_ref,
+        d.td_x,
+        d.x,
+        d.U,
+        d.Us,
+        d.u_bar_k,
+        d.miss,
+        d.rule,
+        d.partners,
+        d.plants,
+        d.swing_dir,
+        d.caught,
+        d.swing_scale,
+        d.lo_cache,
+        d.rec,
+        leg,
+        t,
+        since_leg,
+        liftoff_z,
+        base_vel,
+        hip_pos,
+        v_cmd,
+        stance,
+        target,
+    )
