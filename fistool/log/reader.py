@@ -84,7 +84,9 @@ class LogData:
             channel with a record layout (``/state``) the message's bytes (decode them all at
             once with :meth:`values`, or one by one with :meth:`records`).
         layouts: the record layout of each such channel.
-        unfinished: the file ends without MCAP's footer (killed run or still being written).
+        unfinished: the run never finished: the file ends without MCAP's footer (a killed run,
+            or one still being written), or it has no run summary (a run that died, its file
+            closed as it stood).
         damaged: what could not be read as written (empty for an intact log).
     """
 
@@ -277,7 +279,9 @@ class _Walk:
                 out.messages.setdefault(topic, []).append((t, msg))
         if lost:
             self._lost(None, None, f"{lost} messages of a channel whose definition was lost")
-        out.unfinished = not finished
+        # A run writes its summary last; a file closed without one is a run that died (its
+        # writer closed the file as it stood), as unfinished as a killed run's.
+        out.unfinished = not finished or out.summary is None
         for msgs in out.messages.values():
             msgs.sort(key=lambda tm: tm[0])
         return out

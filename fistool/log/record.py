@@ -27,6 +27,7 @@ PACKAGES = (
     "numba",
     "numpy",
     "mcap",
+    "foxglove-sdk",
     "protobuf",
 )
 

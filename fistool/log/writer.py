@@ -6,18 +6,28 @@ metadata); ``/tf`` is JSON ``foxglove.FrameTransform``. Both are read by Foxglov
 MCAP library without fistool. log_time = publish_time = simulated time. The file is flushed
 every simulated second (the runner calls :meth:`McapSink.flush`), so a killed run loses at most
 that; a finished run ends with a ``summary`` metadata record and MCAP's footer.
+
+Written with Foxglove's own SDK (``foxglove-sdk``, its MCAP writer in Rust): 2.2 us a message
+against 11.6 us for the ``mcap`` package's Python writer (measured, 1.6 kB messages), the
+largest single cost of the log at 500 Hz. Each sink has a ``Context`` of its own, so runs in
+one process never share a channel, and compresses on the calling thread (suites run a worker
+per core).
 """
 
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
+import logging
 import os
+import re
 from pathlib import Path
 from typing import Any
 
+import foxglove
 import orjson
-from mcap.writer import CompressionType, Writer
+from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 from numpy.typing import NDArray
 
 from fistool.errors import LogFormatError, OutputFileError
@@ -56,6 +66,36 @@ def check_log_path(path: str | Path) -> Path:
     return p
 
 
+class _WriteFailures(logging.Filter):
+    """The SDK reports a failed message write as a warning per message (and raises only at the
+    next flush, without the cause): keep the first cause for that error, drop the repeats."""
+
+    PREFIX = "error logging message"
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.first: str | None = None
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        msg = record.getMessage()
+        if not msg.startswith(self.PREFIX):
+            return True
+        if self.first is None:
+            self.first = msg
+        return False
+
+    def as_oserror(self, err: Exception) -> OSError:
+        """The write failure as an ``OSError`` (the runner's and the CLI's disk-error path)."""
+        cause, self.first = self.first or str(err), None
+        code = re.search(r"code: (\d+)", cause)
+        n = int(code.group(1)) if code else errno.EIO
+        return OSError(n, os.strerror(n) if code else cause)
+
+
+_FAILURES = _WriteFailures()
+logging.getLogger("foxglove.log_sink_set").addFilter(_FAILURES)
+
+
 def _meta_strings(meta: dict[str, Any]) -> dict[str, str]:
     return {k: v if isinstance(v, str) else json.dumps(v, default=str) for k, v in meta.items()}
 
@@ -72,23 +112,25 @@ class McapSink:
         ``compression``: zstd chunks by default (Foxglove and every MCAP reader read zstd
         and lz4; zstd's files were 43 % the size of lz4's at the same write and read time)."""
         self.path = check_log_path(path)
-        try:
-            self._f = open(self.path, "wb")  # noqa: SIM115 - closed in finish()
-        except OSError as err:
-            raise LogFormatError(
-                str(self.path), f"cannot open for writing ({err.strerror})"
-            ) from err
-        comp = {
-            "zstd": CompressionType.ZSTD,
-            "lz4": CompressionType.LZ4,
-            "none": CompressionType.NONE,
-        }[compression]
+        comp = {"zstd": MCAPCompression.Zstd, "lz4": MCAPCompression.Lz4, "none": None}[compression]
+        self._ctx = foxglove.Context()
         # Data-section CRC too: it covers the metadata, which have no CRC of their own.
-        self._w = Writer(
-            self._f, compression=comp, chunk_size=4 * 1024 * 1024, enable_data_crcs=True
+        options = MCAPWriteOptions(
+            compression=comp,
+            profile=PROFILE,
+            chunk_size=4 * 1024 * 1024,
+            compression_threads=0,
+            calculate_chunk_crcs=True,
+            calculate_data_section_crc=True,
         )
-        self._state_ch: int | None = None
-        self._tf_ch: int | None = None
+        try:
+            self._w = foxglove.open_mcap(
+                self.path, allow_overwrite=True, context=self._ctx, writer_options=options
+            )
+        except Exception as err:  # the SDK raises its own error types for I/O failures
+            raise LogFormatError(str(self.path), f"cannot open for writing ({err})") from err
+        self._state_ch: foxglove.Channel | None = None
+        self._tf_ch: foxglove.Channel | None = None
         self._enc: TickEncoder | None = None
         self._finished = False
         self.messages = 0
@@ -96,35 +138,46 @@ class McapSink:
         self._next_tf_ns = 0
 
     def start(self, meta: dict[str, Any], mjcf_xml: str, layout: RecordLayout) -> None:
-        from fistool import __version__
-
-        w = self._w
-        w.start(profile=PROFILE, library=f"fistool {__version__}")
-        tf_schema = w.register_schema(
-            "foxglove.FrameTransform", "jsonschema", json.dumps(FRAME_TRANSFORM_SCHEMA).encode()
+        ctx = self._ctx
+        self._tf_ch = foxglove.Channel(
+            TF_TOPIC,
+            schema=foxglove.Schema(
+                name="foxglove.FrameTransform",
+                encoding="jsonschema",
+                data=json.dumps(FRAME_TRANSFORM_SCHEMA).encode(),
+            ),
+            message_encoding="json",
+            context=ctx,
         )
-        self._tf_ch = w.register_channel(TF_TOPIC, "json", tf_schema)
-        state_schema = w.register_schema(
-            STATE_SCHEMA_NAME, "protobuf", file_descriptor_set(layout, STATE_MESSAGE)
-        )
-        self._state_ch = w.register_channel(
+        self._state_ch = foxglove.Channel(
             STATE_TOPIC,
-            "protobuf",
-            state_schema,
+            schema=foxglove.Schema(
+                name=STATE_SCHEMA_NAME,
+                encoding="protobuf",
+                data=file_descriptor_set(layout, STATE_MESSAGE),
+            ),
+            message_encoding="protobuf",
+            context=ctx,
             metadata={LAYOUT_KEY: json.dumps(layout.to_json())},
         )
         self._enc = TickEncoder(layout)
         self._pos = layout.cols("base.pos.*")
         self._quat = layout.cols("base.quat.*")  # w, x, y, z
-        w.add_metadata(META_NAME, _meta_strings(meta))
-        w.add_attachment(0, 0, MJCF_ATTACHMENT, "application/xml", mjcf_xml.encode())
-        w.flush()
+        self._w.write_metadata(META_NAME, _meta_strings(meta))
+        self._w.attach(
+            log_time=0,
+            create_time=0,
+            name=MJCF_ATTACHMENT,
+            media_type="application/xml",
+            data=mjcf_xml.encode(),
+        )
+        self._w.flush()
 
     def tick(self, t_s: float, record: NDArray[Any]) -> None:
-        w, enc = self._w, self._enc
-        assert enc is not None and self._state_ch is not None and self._tf_ch is not None
+        enc, state_ch = self._enc, self._state_ch
+        assert enc is not None and state_ch is not None and self._tf_ch is not None
         ns = int(round(t_s * 1e9))
-        w.add_message(self._state_ch, ns, enc.encode(record), ns)
+        state_ch.log(enc.encode(record), log_time=ns)
         self.messages += 1
         if ns < self._next_tf_ns:
             return
@@ -138,29 +191,37 @@ class McapSink:
             "translation": {"x": x, "y": y, "z": z},
             "rotation": {"x": qx, "y": qy, "z": qz, "w": qw},
         }
-        w.add_message(self._tf_ch, ns, orjson.dumps(tf), ns)
+        self._tf_ch.log(orjson.dumps(tf), log_time=ns)
         self.messages += 1
 
     def flush(self) -> None:
-        self._w.flush()
+        """Write what is buffered. Raises ``OSError`` if the file could not be written (a
+        full disk: the SDK reports it here, at the first flush after it)."""
+        try:
+            self._w.flush()
+        except RuntimeError as err:
+            raise _FAILURES.as_oserror(err) from err
 
     def finish(self, summary: dict[str, Any]) -> None:
         if self._finished:
             return
         self._finished = True
-        self._w.flush()  # the summary follows every message in the file
-        self._w.add_metadata(SUMMARY_NAME, _meta_strings({"summary": summary}))
-        self._w.finish()
-        self._f.close()
+        self.flush()  # the summary follows every message in the file
+        try:
+            self._w.write_metadata(SUMMARY_NAME, _meta_strings({"summary": summary}))
+            self._close()
+        except RuntimeError as err:
+            raise _FAILURES.as_oserror(err) from err
+
+    def _close(self) -> None:
+        for ch in (self._state_ch, self._tf_ch):
+            if ch is not None:
+                ch.close()
+        self._w.close()
 
     def abort(self) -> None:
         """Close the file as it stands (an unfinished log the reader still reads)."""
         if not self._finished:
             self._finished = True
-            try:
-                self._w.flush()
-            except OSError:
-                pass  # e.g. a full disk: what is already written stays readable
-            finally:
-                with contextlib.suppress(OSError):
-                    self._f.close()
+            with contextlib.suppress(Exception):  # e.g. a full disk: what is written stays
+                self._close()

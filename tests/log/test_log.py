@@ -137,3 +137,38 @@ def test_sigint_finishes_the_log_cleanly(tmp_path):
     log = read_log(out)
     assert not log.unfinished and log.summary["interrupted"] is True
     assert len(log.messages["/state"]) > 100
+
+
+def test_a_write_the_sdk_could_not_make_is_an_oserror_at_the_next_flush(tmp_path):
+    # Foxglove's writer logs a failed message write as a warning per message and raises only at
+    # the next flush, without the cause: the sink keeps the first cause, drops the repeats, and
+    # raises it as the OSError the runner and the CLI report (a full disk, for one).
+    import errno
+    import logging
+
+    sink = McapSink(tmp_path / "f.mcap")
+    layout = RecordLayout((*vector("base.pos", "m", "p"), *vector("base.quat", "1", "q", "wxyz")))
+    sink.start({"scenario": "x"}, "<mujoco/>", layout)
+    sdk = logging.getLogger("foxglove.log_sink_set")
+    seen: list[str] = []
+    handler = logging.Handler()
+    handler.emit = lambda r: seen.append(r.getMessage())  # type: ignore[method-assign]
+    sdk.addHandler(handler)
+    try:
+        cause = 'McapError(Io(Os { code: 28, kind: StorageFull, message: "No space left" }))'
+        for _ in range(3):
+            sdk.warning("error logging message: %s", cause)
+        sdk.warning("something else")
+
+        class Failed:  # the SDK writer after a failed write
+            def flush(self) -> None:
+                raise RuntimeError("FoxgloveError: MCAP error: attempted another write")
+
+        real, sink._w = sink._w, Failed()
+        with pytest.raises(OSError) as err:
+            sink.flush()
+        sink._w = real
+    finally:
+        sdk.removeHandler(handler)
+    assert err.value.errno == errno.ENOSPC and "No space left on device" in str(err.value)
+    assert seen == ["something else"]  # the per-message repeats never reach the user

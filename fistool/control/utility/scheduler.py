@@ -23,6 +23,7 @@ from fistool.control.utility.rules import (
 )
 from fistool.control.utility.structs import (
     Decisions,
+    KernelData,
     LegGeometry,
     SweepTables,
     UtilityTables,
@@ -377,48 +378,35 @@ class UtilityScheduler:
         self._c_gait = c(f"{gait_prefix}.*").astype(np.intp)
 
     def write_terms(self, v: FloatArray) -> None:
-        v_rel, _, direction, dt, _, _ = self._st[0].item()  # one record read, not three
-        _write_utility_terms(
-            v, self._c_arrays, self.U, self.Us, self.u_bar_k, self.miss, self.rule, self.x,
-            self.td_x, self._c_rec, self._rec, self._c_gait, direction, v_rel, dt, self._plants,
-        )  # fmt: skip
+        _write_utility_terms(self._kd, v, self._c_arrays, self._c_rec, self._c_gait)
 
 
 @numba.njit(cache=True)
 def _write_utility_terms(
+    d: KernelData,
     v: FloatArray,
     c_arrays: NDArray[np.intp],
-    U: FloatArray,
-    Us: FloatArray,
-    u_bar: FloatArray,
-    miss: FloatArray,
-    rule: NDArray[np.int64],
-    x: FloatArray,
-    td_x: FloatArray,
     c_rec: NDArray[np.intp],
-    rec: FloatArray,
     c_gait: NDArray[np.intp],
-    direction: float,
-    v_rel: float,
-    dt: float,
-    plants: NDArray[np.bool_],
 ) -> None:
     """The scheduler's fields of record ``v``: per leg at ``c_arrays`` (rows in the order
     :meth:`UtilityScheduler.bind_terms` names them), recovery terms at ``c_rec``, gait-wide
     at ``c_gait``."""
-    for k in range(U.shape[0]):
-        v[c_arrays[0, k]] = U[k]
-        v[c_arrays[1, k]] = Us[k]
-        v[c_arrays[2, k]] = u_bar[k]
-        v[c_arrays[3, k]] = miss[k]
-        v[c_arrays[4, k]] = rule[k]
-        v[c_arrays[5, k]] = x[k]
-        v[c_arrays[6, k]] = td_x[k]
-    flat = rec.ravel()
+    for k in range(d.U.shape[0]):
+        v[c_arrays[0, k]] = d.U[k]
+        v[c_arrays[1, k]] = d.Us[k]
+        v[c_arrays[2, k]] = d.u_bar_k[k]
+        v[c_arrays[3, k]] = d.miss[k]
+        v[c_arrays[4, k]] = d.rule[k]
+        v[c_arrays[5, k]] = d.x[k]
+        v[c_arrays[6, k]] = d.td_x[k]
+    flat = d.rec.ravel()
     for i in range(c_rec.shape[0]):
         v[c_rec[i]] = flat[i]
     n_plants = 0
-    for k in range(plants.shape[0]):
-        if plants[k]:
+    for k in range(d.plants.shape[0]):
+        if d.plants[k]:
             n_plants += 1
-    v[c_gait[0]], v[c_gait[1]], v[c_gait[2]], v[c_gait[3]] = direction, v_rel, dt, n_plants
+    st = d.state[0]
+    v[c_gait[0]], v[c_gait[1]], v[c_gait[2]] = st["direction"], st["v_rel"], st["dt"]
+    v[c_gait[3]] = n_plants
