@@ -566,6 +566,7 @@ class Controller:
                 )  # fmt: skip
             ]
         )
+        self._c_terms = np.concatenate([self._c_legs, self._c_body])
         self.scheduler.bind_terms(layout, f"{prefix}.legs", f"{prefix}.gait")
 
     def write_terms(self, v: FloatArray) -> None:
@@ -574,14 +575,10 @@ class Controller:
         vals: list[float] = []
         for st, f in zip(self.legs, self._forces.tolist(), strict=True):
             vals += (st.mode == SWING, t - st.since_s, st.steps, *st.target.tolist(), *f)
-        v[self._c_legs] = vals
         qp = self.qp
-        v[self._c_body] = [
-            *self._wrench.tolist(),
-            *self.surface_vel.tolist(),
-            qp.last_iterations,
-            qp.solved,
-            qp.failures,
-            *self.sway.tolist(),
-        ]
+        vals += self._wrench.tolist()
+        vals += self.surface_vel.tolist()
+        vals += (qp.last_iterations, qp.solved, qp.failures)
+        vals += self.sway.tolist()
+        v[self._c_terms] = vals  # one assignment: per leg, then the body's
         self.scheduler.write_terms(v)

@@ -184,7 +184,7 @@ class ScenarioRun:
         self._world_list = self.world_geom.tolist()
         self._foot_of_list = self.foot_of_geom.tolist()
         self._f6 = np.zeros(6)
-        # The actuated joints' addresses in qpos and qvel (slices where contiguous: a copy)
+        # The actuated joints' addresses in qpos and qvel (slices where contiguous: cheaper)
         self._q_adr = _as_slice(self.idx.qpos_adr)
         self._qd_adr = _as_slice(self.idx.dof_adr)
         self._leg_names = self.robot.leg_names
@@ -223,8 +223,8 @@ class ScenarioRun:
             d.qpos[3:7].copy(),
             d.qvel[0:3].copy(),
             R @ d.qvel[3:6],
-            d.qpos[self._q_adr],
-            d.qvel[self._qd_adr],
+            d.qpos[self._q_adr].copy(),
+            d.qvel[self._qd_adr].copy(),
             contact.copy(),
         )
         n = self.sc.sensor_noise
