@@ -17,7 +17,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -109,6 +108,11 @@ class TickEncoder:
         self._starts = np.array(starts, dtype=np.intp)  # each value's first byte
         self._is_int = np.zeros(layout.size, dtype=bool)
         self._is_int[self.ints] = True
+        # Compiled, and imported here: the reader decodes with numpy alone, and importing
+        # numba would add half a second to every `fistool analyze`.
+        from fistool.log._scatter import scatter_values
+
+        self._scatter = scatter_values
 
     @property
     def length(self) -> int:
@@ -116,34 +120,8 @@ class TickEncoder:
         return len(self.template)
 
     def encode(self, values: NDArray[np.float64]) -> bytes:
-        _scatter_values(values, self._is_int, self._starts, self._vals, self._buf)
+        self._scatter(values, self._is_int, self._starts, self._vals, self._buf)
         return self._buf.tobytes()
-
-
-@numba.njit(cache=True)
-def _scatter_values(
-    values: NDArray[np.float64],
-    is_int: NDArray[np.bool_],
-    starts: NDArray[np.intp],
-    scratch: NDArray[np.float32],
-    buf: NDArray[np.uint8],
-) -> None:
-    """Each value as a little-endian float32 (int32 where ``is_int``) at its byte offset in
-    the message ``buf``."""
-    ints = scratch.view(np.int32)
-    for i in range(values.shape[0]):
-        if is_int[i]:
-            ints[i] = np.int32(values[i])
-        else:
-            scratch[i] = np.float32(values[i])
-    raw = scratch.view(np.uint8)
-    for i in range(values.shape[0]):
-        o = starts[i]
-        r = 4 * i
-        buf[o] = raw[r]
-        buf[o + 1] = raw[r + 1]
-        buf[o + 2] = raw[r + 2]
-        buf[o + 3] = raw[r + 3]
 
 
 def decode_payloads(layout: RecordLayout, payloads: list[bytes]) -> NDArray[np.float64]:
