@@ -8,13 +8,15 @@ import subprocess
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from fistool.config import to_dict
 from fistool.errors import LogFormatError
 from fistool.log.writer import McapSink, check_log_path
-from fistool.sim.runner import RunSummary, ScenarioRun
 from fistool.sim.scenario import Scenario, load_scenario
+
+if TYPE_CHECKING:
+    from fistool.sim.runner import RunSummary
 
 # What a run's numbers depend on, recorded with it: the simulator, the model, the balance QP's
 # solver, the compiled kernels, the log's encoding.
@@ -104,6 +106,10 @@ def run_and_log(
         robot_override=robot_override,
     )
     path = check_log_path(out if out is not None else default_log_path(sc))
+    # The simulator, the controller and their compiled kernels only once the input is known
+    # good: a bad scenario or path is reported in a tenth of a second, not two.
+    from fistool.sim.runner import ScenarioRun
+
     run = ScenarioRun(sc)
     meta: dict[str, Any] = {
         "scenario": sc.name,
