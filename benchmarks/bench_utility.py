@@ -30,6 +30,7 @@ def _ctx(robot, foot_x, modes, t, since, v=0.3):  # noqa: ANN001, ANN202
         R_list=np.eye(3).tolist(),
         R=np.eye(3),
         foot_pos=feet,
+        foot_vel=np.zeros_like(feet),  # feet at rest over the ground (stance)
         hip_pos=hips,
         com=np.zeros(3),
         robot=robot,
