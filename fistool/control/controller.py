@@ -1,9 +1,9 @@
 """The leg controller: state in, joint torques out, once per control tick.
 
 Stance legs share the body wrench through :class:`~fistool.control.balance.ForceQP`; swing
-legs track :func:`~fistool.control.swing.swing_reference` (:func:`~fistool.control.swing.swing_force`) with Cartesian PD plus gravity
-feed-forward; a :class:`~fistool.control.gait.GaitScheduler` decides lift-offs and touchdown
-targets. A swing ends at foot contact after half its nominal time (early contact), or, when the
+legs track :func:`~fistool.control.swing.swing_reference` with Cartesian PD
+(:func:`~fistool.control.swing.swing_force`) plus gravity feed-forward; a
+:class:`~fistool.control.gait.GaitScheduler` decides lift-offs and touchdown targets. A swing ends at foot contact after half its nominal time (early contact), or, when the
 ground is lower than expected, after the foot has reached down for a further half swing (that
 stance is marked not yet ``landed`` until the foot finds the ground).
 It never touches the simulator: it could run on hardware with a state estimator in front.
@@ -89,7 +89,7 @@ def make_scheduler(robot: RobotModel, p: ControllerParams) -> tuple[GaitSchedule
 
 
 @numba.njit(cache=True)
-def _body_wrench(
+def _pd_wrench(
     ex: float,
     ey: float,
     ref_yaw: float,
@@ -528,7 +528,7 @@ class Controller:
             sx, sy = self.sway.tolist()
             ex, ey = ex + sx, ey + sy
         wrench = np.empty(6)
-        self._ref_yaw = _body_wrench(
+        self._ref_yaw = _pd_wrench(
             ex, ey, self._ref_yaw, s.base_pos, s.base_lin_vel, s.base_ang_vel, v_cmd,
             cmd.yaw_rate_rps, kin.R, kin.foot_pos, np.array(stance), dt, self.base_height,
             g.kp_xy, g.kd_xy, lateral, kpl, kdl, g.kp_height, g.kd_height,

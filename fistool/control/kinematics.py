@@ -6,6 +6,8 @@ QP and the swing controller.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numba
 import numpy as np
 import pinocchio as pin
@@ -141,8 +143,8 @@ class Kinematics:
         # Columns of each leg's joints in the actuated vector.
         self.leg_cols = [[self.act_v.index(v) for v in leg.v_idx] for leg in robot.legs]
         # Slices where indices are contiguous (the usual case): fancy indexing costs more.
-        self._q_slice = _as_slice(self.act_q)
-        self._v_slice = _as_slice(self.act_v)
+        self._q_slice = as_slice(self.act_q)
+        self._v_slice = as_slice(self.act_v)
 
         self.foot_ids = [m.getFrameId(leg.foot_frame) for leg in robot.legs]
         self.hip_base = np.array([leg.hip_base for leg in robot.legs])
@@ -191,7 +193,10 @@ class Kinematics:
         self.R_list = R.tolist()
 
 
-def _as_slice(idx: list[int]) -> slice | list[int]:
-    if idx and idx == list(range(idx[0], idx[0] + len(idx))):
-        return slice(idx[0], idx[0] + len(idx))
-    return idx
+def as_slice(idx: Sequence[int]) -> slice | list[int]:
+    """``idx`` as a slice where its indices are contiguous and increasing (the usual case:
+    indexing by a slice is a view and costs less than fancy indexing), else as a list."""
+    ids = [int(i) for i in idx]
+    if ids and ids == list(range(ids[0], ids[0] + len(ids))):
+        return slice(ids[0], ids[0] + len(ids))
+    return ids

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from fistool.control.controller import Controller
+from fistool.control.kinematics import as_slice
 from fistool.control.state import Command, RobotState
 from fistool.records import RecordLayout
 from fistool.robot.model import RobotModel, load_robot, restrict_leg_motion
@@ -185,8 +186,8 @@ class ScenarioRun:
         self._foot_of_list = self.foot_of_geom.tolist()
         self._f6 = np.zeros(6)
         # The actuated joints' addresses in qpos and qvel (slices where contiguous: cheaper)
-        self._q_adr = _as_slice(self.idx.qpos_adr)
-        self._qd_adr = _as_slice(self.idx.dof_adr)
+        self._q_adr = as_slice(self.idx.qpos_adr)
+        self._qd_adr = as_slice(self.idx.dof_adr)
         self._leg_names = self.robot.leg_names
         self._place_robot()
         self.controller = Controller(r, sc.controller, rate_hz=sc.rates.control_hz)
@@ -318,7 +319,7 @@ class ScenarioRun:
         next_progress = 0.0
         next_frame = 0.0
         base_body = idx.base_body_id
-        act = _as_slice(np.asarray(idx.actuator_ids))
+        act = as_slice(idx.actuator_ids)
         belts = sc.world.belts
         wall0 = time.perf_counter()
         t = 0.0
@@ -474,12 +475,6 @@ class ScenarioRun:
         imgs = [Image.fromarray(f) for f in frames]
         imgs[0].save(path, save_all=True, append_images=imgs[1:], duration=33, loop=0)
         summary.notes.append(f"video: {len(imgs)} frames written to {path}")
-
-
-def _as_slice(idx: NDArray[np.int64]) -> slice | NDArray[np.int64]:
-    if len(idx) and (np.diff(idx) == 1).all():
-        return slice(int(idx[0]), int(idx[0]) + len(idx))
-    return idx
 
 
 def run_scenario(
