@@ -147,10 +147,6 @@ class TickRecorder:
         # declares them; tick_layout() puts them first, the controller's (ctrl.*) after.
         self._n_runner = sum(1 for c in L.columns if not c.startswith("ctrl."))
         self._no_handle = np.full(3, math.nan)
-        n_legs = len(controller.robot.legs)
-        filled = 18 + 3 * n_joints + 11 * n_legs + 3 + len(belts) + 8 + (3 if leash else 0)
-        if filled != self._n_runner:  # _fill_runner_record and runner_fields disagree
-            raise AssertionError(f"the record kernel fills {filled} of {self._n_runner} fields")
 
     def record(
         self,
@@ -166,13 +162,15 @@ class TickRecorder:
         kin = self.controller.kin
         cmd = w.cmd
         handle = w.handle if w.handle is not None else self._no_handle
-        _fill_runner_record(
+        filled = _fill_runner_record(
             self.values, qpos, qvel, q_adr, qd_adr, tau, w.R, w.v_over, w.v_surf,
             kin.foot_pos, kin.hip_pos, w.contact, w.force, w.surface,
             cmd.vx_mps, cmd.vy_mps, cmd.yaw_rate_rps, np.asarray(w.speeds, dtype=np.float64),
             w.f_ext, w.torque,
             w.push_i, w.tension, self._leash, handle,
         )  # fmt: skip
+        if filled != self._n_runner:  # _fill_runner_record and runner_fields disagree
+            raise AssertionError(f"the record kernel fills {filled} of {self._n_runner} fields")
         self.controller.write_terms(self.values)
         return self.values
 
@@ -203,9 +201,10 @@ def _fill_runner_record(
     tension: float,
     leash: bool,
     handle: FloatArray,
-) -> None:
+) -> int:
     """The simulator's fields of record ``v``, in the order :func:`runner_fields` declares
-    them (``TickRecorder`` puts them first; a test checks the order against the layout)."""
+    them (``TickRecorder`` puts them first and checks the count returned against the layout's;
+    ``tests/sim/test_record.py`` checks each field holds its own quantity)."""
     yaw = math.atan2(R[1, 0], R[0, 0])
     roll = math.atan2(R[2, 1], R[2, 2])
     pitch = math.asin(max(-1.0, min(1.0, -R[2, 0])))
@@ -257,6 +256,8 @@ def _fill_runner_record(
     i += 2
     if leash:
         v[i], v[i + 1], v[i + 2] = handle[0], handle[1], handle[2]
+        i += 3
+    return i
 
 
 def schema_markdown() -> str:
