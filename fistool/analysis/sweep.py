@@ -324,7 +324,8 @@ def controller_table(df: pd.DataFrame) -> pd.DataFrame:
     """Controllers side by side on the same runs: per grid, robot and scenario, each
     controller's runs, falls and mean roll/pitch p95 over its seeds, and the ratio of each
     controller's p95 to the first controller's in name order (the baseline, ``baseline-*``,
-    sorts first). Empty unless the results hold two controllers on one scenario."""
+    sorts first); NaN where that controller did not run the scenario. Empty unless the results
+    hold two controllers."""
     have = [m for m in DUEL_METRICS if m in df.columns]
     if "controller" not in df.columns or not have or df["controller"].nunique() < 2:
         return pd.DataFrame()
@@ -335,9 +336,11 @@ def controller_table(df: pd.DataFrame) -> pd.DataFrame:
     g = d.groupby(["grid", "robot", "scenario", "controller"], dropna=False)
     t = g.agg(runs=("name", "size"), falls=("fell", "sum"), **{m: (m, "mean") for m in have})
     t = t.reset_index()
-    ref = t.sort_values("controller").groupby(["grid", "robot", "scenario"], dropna=False).first()
+    first = sorted(t["controller"].unique())[0]
+    ref = t[t["controller"] == first].set_index(["grid", "robot", "scenario"])
+    keys = t.set_index(["grid", "robot", "scenario"]).index
     for m in have:
-        base = t.set_index(["grid", "robot", "scenario"]).index.map(ref[m])
+        base = [ref[m].get(k, np.nan) for k in keys]
         t[f"{m}/first"] = t[m] / np.asarray(base, dtype=float)
     return t
 
@@ -372,10 +375,15 @@ def controller_table_md(df: pd.DataFrame) -> str:
             )
         for c in ctrls[1:]:
             r = by.get(c)
+            ratios = (
+                None
+                if r is None
+                else (r["attitude.roll_p95_rad/first"], r["attitude.pitch_p95_rad/first"])
+            )
             cells.append(
                 "-"
-                if r is None
-                else f"{r['attitude.roll_p95_rad/first']:.2f}x, {r['attitude.pitch_p95_rad/first']:.2f}x"
+                if ratios is None or not np.isfinite(ratios).all()
+                else f"{ratios[0]:.2f}x, {ratios[1]:.2f}x"
             )
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -147,6 +148,32 @@ def test_controllers_side_by_side_on_the_same_runs() -> None:
     assert "| go1 | leash | 0/2 | 0.055 | 0.020 | 1/2 | 0.305 | 0.020 | 5.55x, 1.00x |" in md
     # One controller only: nothing to set side by side.
     assert controller_table(df[df["controller"] == "utility"]).empty
+
+
+
+def test_a_scenario_only_one_controller_ran_has_no_ratio() -> None:
+    # The robustness suite runs some scenarios with the utility controller alone: its row must
+    # say so, not compare the controller with itself (1.00x).
+    from fistool.analysis.sweep import controller_table, controller_table_md
+
+    runs = []
+    for sc, c in (("trot", "baseline-trot"), ("trot", "utility"), ("leash", "utility")):
+        summ = {
+            "scenario": sc,
+            "robot": "go1",
+            "controller": c,
+            "seed": 0,
+            "fell": False,
+            "attitude": {"roll_p95_rad": 0.01, "pitch_p95_rad": 0.02},
+        }
+        runs.append({"name": f"{sc}-{c}", "summary": summ, "error": None})
+    df = results_frame(runs, {}, dict.fromkeys((r["name"] for r in runs), "g"), {})
+    t = controller_table(df).set_index(["scenario", "controller"])
+    assert t.loc[("trot", "utility"), "attitude.roll_p95_rad/first"] == pytest.approx(1.0)
+    assert np.isnan(t.loc[("leash", "utility"), "attitude.roll_p95_rad/first"])
+    md = controller_table_md(df)
+    assert "| go1 | leash | - | - | - | 0/1 | 0.010 | 0.020 | - |" in md
+    assert "| go1 | trot | 0/1 | 0.010 | 0.020 | 0/1 | 0.010 | 0.020 | 1.00x, 1.00x |" in md
 
 
 def test_an_expectation_shows_what_it_found_as_a_person_reads_it() -> None:
