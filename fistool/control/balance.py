@@ -101,8 +101,9 @@ def _fill_problem(
         for i in range(n):
             C[n_cone + j, i] = J_act[i, j] * f
     nb = lo_b.shape[0]
-    lo[:nb] = lo_b
-    hi[:nb] = hi_b
+    for i in range(nb):  # not lo[:nb] = lo_b: see onset._liftoffs_tick
+        lo[i] = lo_b[i]
+        hi[i] = hi_b[i]
     for j in range(nj):
         if swing_joint[j]:  # a swing leg's joints: torque rows left free
             lo[nb + j], hi[nb + j] = -_FREE, _FREE

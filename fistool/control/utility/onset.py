@@ -339,7 +339,11 @@ def _liftoffs_tick(
     ub_max = 0.5 * (1.0 + u_bar) if gain > 0.0 else u_bar  # highest U_bar the term may set
     together = TOGETHER_FRAC * par["swing_time_s"]
     partner = _partners(since_ref, neighbours, together)  # by their last touchdowns
-    partners[:, :] = partner
+    # Element by element: a slice assignment compiles numba's shape-mismatch error path, seconds
+    # of a first run's compile.
+    for i in range(n):
+        for j in range(n):
+            partners[i, j] = partner[i, j]
     swinging = np.empty(n, dtype=np.bool_)
     near = np.empty(n, dtype=np.bool_)
     key = np.empty(n)

@@ -400,9 +400,9 @@ def _write_utility_terms(
         v[c_arrays[4, k]] = d.rule[k]
         v[c_arrays[5, k]] = d.x[k]
         v[c_arrays[6, k]] = d.td_x[k]
-    flat = d.rec.ravel()
-    for i in range(c_rec.shape[0]):
-        v[c_rec[i]] = flat[i]
+    m = d.rec.shape[1]
+    for i in range(c_rec.shape[0]):  # the records leg by leg, as rec.ravel() lists them
+        v[c_rec[i]] = d.rec[i // m, i % m]
     n_plants = 0
     for k in range(d.plants.shape[0]):
         if d.plants[k]:
