@@ -115,7 +115,7 @@ def _foot_kinematics(
 class Kinematics:
     """Per-tick kinematic quantities of ``robot``.
 
-    After :meth:`update`:
+    After :meth:`update` (every array is updated in place: copy what you keep):
         R: ``(3, 3)`` base orientation (``R_list``: the same as nested lists).
         foot_pos, foot_vel: ``(n_legs, 3)`` foot positions (m) and velocities (m/s), world.
         hip_pos: ``(n_legs, 3)`` hip positions, world, m.
