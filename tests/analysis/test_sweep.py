@@ -150,7 +150,6 @@ def test_controllers_side_by_side_on_the_same_runs() -> None:
     assert controller_table(df[df["controller"] == "utility"]).empty
 
 
-
 def test_a_scenario_only_one_controller_ran_has_no_ratio() -> None:
     # The robustness suite runs some scenarios with the utility controller alone: its row must
     # say so, not compare the controller with itself (1.00x).

@@ -148,5 +148,6 @@ def test_column_accessors_take_any_key_without_running_it(tmp_path):
         ch = w.register_channel("/state", "json", w.register_schema("s", "jsonschema", b"{}"))
         for t, m in msgs:
             w.add_message(ch, t, orjson.dumps(m), t)
+        w.add_metadata("summary", {"summary": "{}"})  # a finished run's
         w.finish()
     assert load_frames(p).state[odd].tolist() == [1.0, 4.0]

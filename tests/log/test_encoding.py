@@ -144,6 +144,7 @@ def test_a_log_whose_messages_do_not_fit_their_layout_is_one_clear_error(tmp_pat
         )
         w.add_message(ch, 0, TickEncoder(LAYOUT).encode(np.zeros(LAYOUT.size)), 0)
         w.add_message(ch, 1, b"\x0d\x00\x00\x00\x00", 1)  # valid protobuf, another layout
+        w.add_metadata("summary", {"summary": "{}"})  # a finished run's
         w.finish()
     with pytest.raises(LogFormatError, match="/state messages do not match their layout"):
         load_frames(p)
