@@ -18,7 +18,6 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from fistool.analysis import figures as fig
 from fistool.analysis.attitude import attitude_excursions
 from fistool.analysis.contacts import (
     ContactParams,
@@ -192,6 +191,9 @@ def write_report(
     files: list[Path] = []
     figs: dict[str, list[Path]] = {}
     if figures:
+        # matplotlib only when figures are drawn: 0.75 s of every `analyze` without them, and
+        # of one whose log turns out unreadable.
+        from fistool.analysis import figures as fig
         from fistool.analysis.segments import Segment
 
         segs = [
