@@ -753,6 +753,33 @@ def test_the_kernels_take_their_argument_groups_in_the_groups_order() -> None:
     ]
 
 
+def test_kernel_data_hands_each_group_back_in_its_order(go1) -> None:
+    # The wrappers pass a KernelData's groups on with *group(d): each must give its NamedTuple's
+    # fields in order, the very arrays the scheduler holds.
+    from fistool.control.utility.structs import (
+        decisions,
+        leg_geometry,
+        sweep_tables,
+        utility_tables,
+    )
+
+    robot, tables = go1
+    s = UtilityScheduler(robot, tables, Params2(), 0.25)
+    for get, group in (
+        (utility_tables, s._ut),
+        (sweep_tables, s._sw),
+        (leg_geometry, s._legs),
+        (decisions, s._dec),
+    ):
+        got = get(s._kd)
+        assert len(got) == len(group)
+        for name, a, b in zip(type(group)._fields, got, group, strict=True):
+            if isinstance(b, np.ndarray):
+                assert np.shares_memory(a, b) and a.shape == b.shape, name
+            else:
+                assert a == b, name
+
+
 def test_tick_params_name_every_field_once() -> None:
     from fistool.control.utility.structs import TICK_PARAMS, tick_params
 

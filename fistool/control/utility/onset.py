@@ -24,7 +24,12 @@ from fistool.control.utility.rules import (
     TOGETHER_FRAC,
     FloatArray,
 )
-from fistool.control.utility.structs import KernelData
+from fistool.control.utility.structs import (
+    KernelData,
+    decisions,
+    leg_geometry,
+    utility_tables,
+)
 from fistool.fis.query import utilities_kernel, utilities_kernel_3d
 
 
@@ -537,37 +542,11 @@ def liftoffs_tick(
     """:func:`_liftoffs_tick` with its groups from one :class:`~fistool.control.utility.structs.
     KernelData` (one argument to unbox instead of ~45)."""
     return _liftoffs_tick(
-        d.u_dims,
-        d.u_C2,
-        d.u_C3,
-        d.u_x0,
-        d.u_delta,
-        d.u_N,
-        d.tl,
-        d.x_min,
-        d.x_max,
-        d.margin_x,
-        d.delta,
-        d.neighbours,
-        d.side,
-        d.off_y,
+        *utility_tables(d),
+        *leg_geometry(d),
         d.prm,
         d.state,
-        d.since_ref,
-        d.td_x,
-        d.x,
-        d.U,
-        d.Us,
-        d.u_bar_k,
-        d.miss,
-        d.rule,
-        d.partners,
-        d.plants,
-        d.swing_dir,
-        d.caught,
-        d.swing_scale,
-        d.lo_cache,
-        d.rec,
+        *decisions(d),
         t,
         R,
         com,

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from typing import Any, NamedTuple
 
+import numba
 import numpy as np
 from numba.core import types
 from numba.experimental import structref
@@ -218,3 +219,73 @@ def kernel_args(d: KernelData, kernel: Any) -> tuple[Any, ...]:
     fields = dict(zip(KERNEL_DATA_FIELDS, d.args, strict=True))
     names = list(inspect.signature(kernel.py_func).parameters)
     return tuple(fields[n] for n in names if n in fields)
+
+
+# A group's fields out of a KernelData, as a tuple a wrapper passes on with ``*``: each group is
+# spelt once, here, in its NamedTuple's order (a test checks it).
+
+
+@numba.njit(cache=True)
+def utility_tables(d: KernelData) -> tuple[Any, ...]:
+    """The :class:`UtilityTables` fields of ``d``, in order."""
+    return (
+        d.u_dims,
+        d.u_C2,
+        d.u_C3,
+        d.u_x0,
+        d.u_delta,
+        d.u_N,
+    )
+
+
+@numba.njit(cache=True)
+def sweep_tables(d: KernelData) -> tuple[Any, ...]:
+    """The :class:`SweepTables` fields of ``d``, in order."""
+    return (
+        d.H,
+        d.x0t,
+        d.deltat,
+        d.N,
+        d.normals,
+        d.td_nominal,
+        d.area,
+        d.xnodes,
+        d.xnodes_u,
+    )
+
+
+@numba.njit(cache=True)
+def leg_geometry(d: KernelData) -> tuple[Any, ...]:
+    """The :class:`LegGeometry` fields of ``d``, in order."""
+    return (
+        d.tl,
+        d.x_min,
+        d.x_max,
+        d.margin_x,
+        d.delta,
+        d.neighbours,
+        d.side,
+        d.off_y,
+    )
+
+
+@numba.njit(cache=True)
+def decisions(d: KernelData) -> tuple[Any, ...]:
+    """The :class:`Decisions` fields of ``d``, in order."""
+    return (
+        d.since_ref,
+        d.td_x,
+        d.x,
+        d.U,
+        d.Us,
+        d.u_bar_k,
+        d.miss,
+        d.rule,
+        d.partners,
+        d.plants,
+        d.swing_dir,
+        d.caught,
+        d.swing_scale,
+        d.lo_cache,
+        d.rec,
+    )

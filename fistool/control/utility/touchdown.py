@@ -15,7 +15,12 @@ from fistool.control.utility.rules import (
     GRAVITY,
     FloatArray,
 )
-from fistool.control.utility.structs import KernelData
+from fistool.control.utility.structs import (
+    KernelData,
+    decisions,
+    leg_geometry,
+    sweep_tables,
+)
 
 
 @numba.njit(cache=True)
@@ -118,40 +123,11 @@ def touchdown_tick(
     """:func:`_touchdown_tick` with its groups from one :class:`~fistool.control.utility.structs.
     KernelData` (one argument to unbox instead of ~45)."""
     return _touchdown_tick(
-        d.H,
-        d.x0t,
-        d.deltat,
-        d.N,
-        d.normals,
-        d.td_nominal,
-        d.area,
-        d.xnodes,
-        d.xnodes_u,
-        d.tl,
-        d.x_min,
-        d.x_max,
-        d.margin_x,
-        d.delta,
-        d.neighbours,
-        d.side,
-        d.off_y,
+        *sweep_tables(d),
+        *leg_geometry(d),
         d.prm,
         d.state,
-        d.since_ref,
-        d.td_x,
-        d.x,
-        d.U,
-        d.Us,
-        d.u_bar_k,
-        d.miss,
-        d.rule,
-        d.partners,
-        d.plants,
-        d.swing_dir,
-        d.caught,
-        d.swing_scale,
-        d.lo_cache,
-        d.rec,
+        *decisions(d),
         leg,
         t,
         since_leg,
