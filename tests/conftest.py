@@ -32,7 +32,18 @@ def pytest_configure(config: pytest.Config) -> None:
     import os
     import tempfile
 
-    os.environ["FISTOOL_CACHE_DIR"] = tempfile.mkdtemp(prefix="fistool-test-cache-")
+    config._fistool_cache_dir = tempfile.mkdtemp(prefix="fistool-test-cache-")  # type: ignore[attr-defined]
+    os.environ["FISTOOL_CACHE_DIR"] = config._fistool_cache_dir  # type: ignore[attr-defined]
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    # Each process (the xdist controller and every worker) removes the cache it made, so a
+    # test session leaves nothing behind in the temporary directory.
+    import shutil
+
+    cache = getattr(config, "_fistool_cache_dir", None)
+    if cache is not None:
+        shutil.rmtree(cache, ignore_errors=True)
 
 
 def _inertial(mass: float) -> str:
