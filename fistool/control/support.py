@@ -52,8 +52,10 @@ def _hull(xs: FloatArray, ys: FloatArray, m: int, hx: FloatArray, hy: FloatArray
             xs[j], xs[j - 1] = xs[j - 1], xs[j]
             ys[j], ys[j - 1] = ys[j - 1], ys[j]
             j -= 1
-    k = _chain(xs, ys, 0, m, 1, hx, hy, 0, 2)  # lower hull
-    k = _chain(xs, ys, m - 2, -1, -1, hx, hy, k, k + 1)  # upper hull
+    # Integer arguments as int64, not literals: numba compiles _chain once per literal value.
+    zero, one, two = np.int64(0), np.int64(1), np.int64(2)
+    k = _chain(xs, ys, zero, m, one, hx, hy, zero, two)  # lower hull
+    k = _chain(xs, ys, m - two, -one, -one, hx, hy, k, k + one)  # upper hull
     return max(k - 1, 1)
 
 
@@ -65,7 +67,7 @@ def stance_hull(
     vertex x, y counter-clockwise and their count (0 with fewer than three feet)."""
     n = foot_pos.shape[0]
     xs, ys = np.empty(n), np.empty(n)
-    m = 0
+    m = np.int64(0)  # not the literal 0, which numba would also compile _hull for
     for i in range(n):
         if stance[i]:
             xs[m], ys[m] = foot_pos[i, 0], foot_pos[i, 1]

@@ -151,7 +151,7 @@ def utilities_kernel(
 
 
 @numba.njit(cache=True)
-def _cubic(C: FloatArray, R: NDArray[np.int64], w: FloatArray, skip: int) -> float:
+def _cubic(C: FloatArray, R: NDArray[np.int64], w: FloatArray, skip: int | np.int64) -> float:
     """``sum C[R_i, R_j, R_k] w_i w_j w_k`` over the entries of every stance leg but ``skip``
     (the :func:`stance_rows` layout: entries m and S + m are stance leg m's; -1 skips none)."""
     n = len(R)
@@ -204,7 +204,7 @@ def utilities_kernel_3d(
     S = len(legs)
     if S == 0:
         return 0.0
-    total = _cubic(C, R, w, -1)
+    total = _cubic(C, R, w, np.int64(-1))  # int64, not the literal -1: one compile of _cubic
     for k in range(S):
         l = legs[k]
         rest = _cubic(C, R, w, k)
@@ -396,8 +396,10 @@ class FISQuery:
         st = np.ascontiguousarray(stance, dtype=np.bool_)
         xs = np.ascontiguousarray(x, dtype=float)
         tds = np.ascontiguousarray(touchdown_x, dtype=float)
-        ds = np.ascontiguousarray(np.broadcast_to(direction, (L,)), dtype=np.int64)
-        ss = np.ascontiguousarray(np.broadcast_to(np.asarray(dt, dtype=float), (L,)))
+        # Copies, never read-only broadcast views: a read-only array is another type to numba,
+        # and each type is one more compile of the kernels (1.1 s of a first run).
+        ds = np.array(np.broadcast_to(direction, (L,)), dtype=np.int64)
+        ss = np.array(np.broadcast_to(np.asarray(dt, dtype=float), (L,)))
         U, Us = np.empty(L), np.empty(L)
         kernel = utilities_kernel_3d if self.dims == 3 else utilities_kernel
         total = kernel(self.C, self.x0, self.delta, self.N, st, xs, tds, ds, ss, U, Us)
