@@ -50,6 +50,56 @@ def _add_contact_force(
         force[k, j] += fn * frame[j] + f1 * frame[3 + j] + f2 * frame[6 + j]
 
 
+@numba.njit(cache=True)
+def _foot_contacts(
+    ncon: int,
+    geom1: NDArray[np.int32],
+    geom2: NDArray[np.int32],
+    efc_address: NDArray[np.int32],
+    dim: NDArray[np.int32],
+    frames: FloatArray,
+    efc_force: FloatArray,
+    world: NDArray[np.bool_],
+    foot_of: NDArray[np.int64],
+    label_of: NDArray[np.int64],
+    contact: NDArray[np.bool_],
+    force: FloatArray,
+    surface: NDArray[np.intp],
+) -> int:
+    """:meth:`ScenarioRun.contacts` over MuJoCo's contact arrays in one pass: each foot's
+    flag, world force and surface label; returns the first non-foot robot geom touching the
+    world (-1 if none). The force is what ``mj_contactForce`` gives for an elliptic cone (the
+    model's): the contact's ``efc_force`` rows, none if the contact has no constraint rows."""
+    contact[:] = False
+    force[:] = 0.0
+    surface[:] = 0
+    f6 = np.zeros(6)
+    bad = -1
+    for i in range(ncon):
+        g1, g2 = geom1[i], geom2[i]
+        w1 = world[g1]
+        if w1 == world[g2]:
+            continue
+        if w1:
+            wg, rg, sign = g1, g2, 1.0
+        else:
+            wg, rg, sign = g2, g1, -1.0
+        k = foot_of[rg]
+        if k < 0:
+            if bad < 0:
+                bad = rg
+            continue
+        f6[:] = 0.0
+        adr = efc_address[i]
+        if adr >= 0:
+            for j in range(dim[i]):
+                f6[j] = efc_force[adr + j]
+        _add_contact_force(force, k, f6, frames[i], sign)
+        contact[k] = True
+        surface[k] = label_of[wg]
+    return bad
+
+
 class TickSink(Protocol):
     """Receives the run: metadata and the record layout first, one record per control tick
     (a ``(layout.size,)`` array, reused: copy what you keep), then the summary."""
@@ -182,9 +232,10 @@ class ScenarioRun:
         self.contact = np.zeros(n_legs, dtype=bool)
         self.force = np.zeros((n_legs, 3))
         self.surface = np.zeros(n_legs, dtype=np.intp)
-        self._world_list = self.world_geom.tolist()
-        self._foot_of_list = self.foot_of_geom.tolist()
-        self._f6 = np.zeros(6)
+        # Each world geom's surface label (the ground's for geoms that are no surface).
+        self._label_of = np.full(m.ngeom, self._ground_label, dtype=np.int64)
+        for g, lab in self._label_of_geom.items():
+            self._label_of[g] = lab
         # The actuated joints' addresses in qpos and qvel (slices where contiguous: cheaper)
         self._q_adr = as_slice(self.idx.qpos_adr)
         self._qd_adr = as_slice(self.idx.dof_adr)
@@ -243,36 +294,15 @@ class ScenarioRun:
         :attr:`surface_labels`). Returns the name of a non-foot robot geom touching the world
         ('' if none)."""
         m, d = self.m, self.d
-        contact, force, surface = self.contact, self.force, self.surface
-        contact[:] = False
-        force[:] = 0.0
-        surface[:] = 0
-        bad = ""
-        ncon = d.ncon
-        if ncon == 0:
-            return bad
-        f6 = self._f6
-        g1s = d.contact.geom1[:ncon].tolist()
-        g2s = d.contact.geom2[:ncon].tolist()
-        world = self._world_list
-        foot_of = self._foot_of_list
-        frames = d.contact.frame
-        label_of = self._label_of_geom
-        for i in range(ncon):
-            g1, g2 = g1s[i], g2s[i]
-            w1 = world[g1]
-            if w1 == world[g2]:
-                continue
-            wg, rg, sign = (g1, g2, 1.0) if w1 else (g2, g1, -1.0)
-            k = foot_of[rg]
-            if k < 0:
-                bad = bad or mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, rg) or f"geom {rg}"
-                continue
-            mujoco.mj_contactForce(m, d, i, f6)
-            _add_contact_force(force, k, f6, frames[i], sign)
-            contact[k] = True
-            surface[k] = label_of.get(wg, self._ground_label)
-        return bad
+        c = d.contact
+        rg = _foot_contacts(
+            d.ncon, c.geom1, c.geom2, c.efc_address, c.dim, c.frame, d.efc_force,
+            self.world_geom, self.foot_of_geom, self._label_of, self.contact, self.force,
+            self.surface,
+        )  # fmt: skip
+        if rg < 0:
+            return ""
+        return mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, rg) or f"geom {rg}"
 
     def run(
         self,
