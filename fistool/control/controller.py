@@ -359,20 +359,20 @@ class Controller:
         # slides with the body it catches (go1 pushed sideways at 1.5 m/s: the estimate rose
         # to 0.56 m/s after a catching step, hid 40 % of the push from the capture point and
         # held the next step back by 50 ms).
-        foot_vel = kin.foot_vel.tolist()
         settled = t - self.surface_settle_s
-        stance_vel = [
-            v
-            for v, st in zip(foot_vel, self.legs, strict=True)
-            if st.mode == STANCE and st.since_s <= settled
-        ]
-        if stance_vel:
-            n = len(stance_vel)
+        n = 0
+        vx_sum = vy_sum = 0.0
+        for v, st in zip(kin.foot_vel.tolist(), self.legs, strict=True):
+            if st.mode == STANCE and st.since_s <= settled:
+                n += 1
+                vx_sum += v[0]
+                vy_sum += v[1]
+        if n:
             a = self.alpha_surface
             sv = self.surface_vel
             sx, sy_, _ = sv.tolist()
-            sv[0] = sx + a * (sum(v[0] for v in stance_vel) / n - sx)
-            sv[1] = sy_ + a * (sum(v[1] for v in stance_vel) / n - sy_)
+            sv[0] = sx + a * (vx_sum / n - sx)
+            sv[1] = sy_ + a * (vy_sum / n - sy_)
 
         ctx = GaitContext(
             s,
@@ -412,7 +412,7 @@ class Controller:
                     st.since_s = min(st.since_s, t - self._swing_time(k, T))
                     st.target = np.array([*kin.foot_pos[k, :2], st.liftoff_pos[2]])
 
-        stance_mask = tuple(st.mode == STANCE for st in self.legs)
+        stance_mask = tuple([st.mode == STANCE for st in self.legs])
         if self.support_margin_m is not None:
             self._update_sway(ctx)
         F_swing = self._swing_forces(ctx, T)
@@ -431,7 +431,7 @@ class Controller:
         if any(stance_mask):
             forces = self.qp.solve(
                 wrench,
-                kin.foot_pos - kin.com,
+                kin.foot_rel_com,
                 kin.J_act,
                 gravity,
                 self.tau_lo,

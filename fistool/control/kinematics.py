@@ -75,11 +75,13 @@ def _foot_kinematics(
     foot_vel: FloatArray,
     hip_pos: FloatArray,
     com: FloatArray,
+    foot_rel_com: FloatArray,
 ) -> None:
     """Per foot ``k`` at ``foot_pos[k]``: its translational Jacobian, world-aligned, from the
     joint Jacobians ``J`` (``(6, nv)``, world frame, at the origin) on the joints that support
     it (``supports[k]``), as Pinocchio's ``getFrameJacobian(LOCAL_WORLD_ALIGNED)`` forms it
-    (``v - p x w`` per column); its velocity; the hips and the CoM from the base pose."""
+    (``v - p x w`` per column); its velocity; the hips and the CoM from the base pose; the
+    feet relative to the CoM."""
     n_legs, nv = supports.shape
     for k in range(n_legs):
         p0, p1, p2 = foot_pos[k, 0], foot_pos[k, 1], foot_pos[k, 2]
@@ -110,6 +112,9 @@ def _foot_kinematics(
         com[i] = base_pos[i] + (
             R[i, 0] * com_base[0] + R[i, 1] * com_base[1] + R[i, 2] * com_base[2]
         )
+    for k in range(n_legs):
+        for i in range(3):
+            foot_rel_com[k, i] = foot_pos[k, i] - com[i]
 
 
 class Kinematics:
@@ -123,6 +128,7 @@ class Kinematics:
             leg order) on the actuated joints; leg ``k``'s own joints are ``leg_cols[k]``.
         gravity: ``(nj,)`` joint torques holding the legs against gravity, N m.
         com: ``(3,)`` centre of mass, world, m.
+        foot_rel_com: ``(n_legs, 3)`` feet relative to the CoM, world, m.
     """
 
     def __init__(self, robot: RobotModel) -> None:
@@ -172,6 +178,7 @@ class Kinematics:
         self.J_act = np.zeros((3 * self.n_legs, len(self.act_v)))
         self.gravity = np.zeros(len(self.act_v))
         self.com = np.zeros(3)
+        self.foot_rel_com = np.zeros((self.n_legs, 3))
 
     def update(self, s: RobotState) -> None:
         m, data = self.model, self.data
@@ -189,6 +196,7 @@ class Kinematics:
         _foot_kinematics(
             data.J, self._supports, v, self._v_idx, foot_pos, s.base_pos, R, self.hip_base,
             self.com_base, self._J_all, self.J_act, self.foot_vel, self.hip_pos, self.com,
+            self.foot_rel_com,
         )  # fmt: skip
         self.R_list = R.tolist()
 

@@ -269,14 +269,16 @@ class ScenarioRun:
     def state(self, contact: NDArray[np.bool_]) -> RobotState:
         d, idx = self.d, self.idx
         R = d.xmat[idx.base_body_id].reshape(3, 3)
+        # One copy of each state vector, the fields views into it (a tick's state is its own).
+        qpos, qvel = d.qpos.copy(), d.qvel.copy()
         s = RobotState(
             d.time,
-            d.qpos[0:3].copy(),
-            d.qpos[3:7].copy(),
-            d.qvel[0:3].copy(),
-            R @ d.qvel[3:6],
-            d.qpos[self._q_adr].copy(),
-            d.qvel[self._qd_adr].copy(),
+            qpos[0:3],
+            qpos[3:7],
+            qvel[0:3],
+            R @ qvel[3:6],
+            qpos[self._q_adr],
+            qvel[self._qd_adr],
             contact.copy(),
         )
         n = self.sc.sensor_noise
