@@ -23,6 +23,7 @@ from fistool.control.gait import (
     ClockedScheduler,
     GaitContext,
     GaitScheduler,
+    LegArrays,
     LegStatus,
     StandScheduler,
     alternating_offsets,
@@ -295,6 +296,7 @@ class Controller:
             0.5 * (self.tau_hi - self.tau_lo),
         )
         self.legs = [LegStatus() for _ in range(n_legs)]
+        self._arrays = LegArrays.of(self.legs)  # kept in step with self.legs by step()
         self.dt = 1.0 / rate_hz
         self.step_height = self.p.step_height_m or 0.25 * robot.hip_height_m
         self.kp_swing = self.p.swing_kp_per_kg * robot.mass_kg
@@ -339,6 +341,7 @@ class Controller:
             st.mode, st.since_s, st.steps, st.landed = STANCE, s.t_s, 0, True
             st.liftoff_pos = self.kin.foot_pos[k].copy()
             st.target = self.kin.foot_pos[k].copy()
+            self._arrays.put(k, st)
         self._ref_xy = s.base_pos[:2].copy()
         self._ref_yaw = yaw_of(self.kin.R)
 
@@ -384,24 +387,29 @@ class Controller:
             self.p.swing_time_s,
             self.stance_time_s,
             self.robot.hip_height_m,
+            self._arrays,
         )
         # Swing endings: early contact, or late and reaching down.
         T = self.p.swing_time_s
         contact = s.foot_contact.tolist()
+        arrays = self._arrays
         for k, st in enumerate(self.legs):
             if st.mode == SWING:
                 phase = (t - st.since_s) / self._swing_time(k, T)
                 if (contact[k] and phase > self.p.early_contact_phase) or phase > 1.5:
                     st.mode, st.since_s, st.steps = STANCE, t, st.steps + 1
                     st.landed = contact[k]
-            elif contact[k]:
+                    arrays.put(k, st)
+            elif contact[k] and not st.landed:
                 st.landed = True
+                arrays.put(k, st)
         for k in self.scheduler.liftoffs(ctx):
             st = self.legs[k]
             if st.mode == STANCE:
                 st.mode, st.since_s = SWING, t
                 st.liftoff_pos = kin.foot_pos[k].copy()
                 st.plant = False
+                arrays.put(k, st)
         plants = getattr(self.scheduler, "plants", None)
         if plants is not None:
             for k in plants(ctx):
@@ -411,6 +419,7 @@ class Controller:
                     st.plant = True
                     st.since_s = min(st.since_s, t - self._swing_time(k, T))
                     st.target = np.array([*kin.foot_pos[k, :2], st.liftoff_pos[2]])
+                    arrays.put(k, st)
 
         stance_mask = tuple([st.mode == STANCE for st in self.legs])
         if self.support_margin_m is not None:

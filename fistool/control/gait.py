@@ -48,6 +48,40 @@ class LegStatus:
 
 
 @dataclass
+class LegArrays:
+    """The legs' :class:`LegStatus` as arrays, what compiled kernels take (``(n_legs,)``
+    each, leg order); the controller keeps them in step with its legs as modes change.
+
+    Attributes:
+        swing: the leg swings.
+        landed: its :attr:`LegStatus.landed`.
+        stance_landed: in stance and landed (it carries the body).
+        since_s: its :attr:`LegStatus.since_s`, s.
+    """
+
+    swing: NDArray[np.bool_]
+    landed: NDArray[np.bool_]
+    stance_landed: NDArray[np.bool_]
+    since_s: FloatArray
+
+    @classmethod
+    def of(cls, legs: list[LegStatus]) -> LegArrays:
+        n = len(legs)
+        out = cls(np.zeros(n, bool), np.zeros(n, bool), np.zeros(n, bool), np.zeros(n))
+        for k, st in enumerate(legs):
+            out.put(k, st)
+        return out
+
+    def put(self, k: int, st: LegStatus) -> None:
+        """Leg ``k``'s entries from its status ``st``."""
+        swing = st.mode != STANCE
+        self.swing[k] = swing
+        self.landed[k] = st.landed
+        self.stance_landed[k] = st.landed and not swing
+        self.since_s[k] = st.since_s
+
+
+@dataclass
 class GaitContext:
     """Everything a scheduler may look at in one tick.
 
@@ -60,6 +94,8 @@ class GaitContext:
             a treadmill.
         swing_time_s, stance_time_s: nominal durations.
         hip_height_m: nominal hip height.
+        arrays: ``legs`` as arrays, kept current by whoever changes ``legs`` (the controller);
+            None: :meth:`leg_arrays` builds them from ``legs``.
     """
 
     state: RobotState
@@ -71,6 +107,11 @@ class GaitContext:
     swing_time_s: float
     stance_time_s: float
     hip_height_m: float
+    arrays: LegArrays | None = None
+
+    def leg_arrays(self) -> LegArrays:
+        """:attr:`arrays`, or (none given) the arrays of :attr:`legs` as they are now."""
+        return self.arrays if self.arrays is not None else LegArrays.of(self.legs)
 
 
 class GaitScheduler(Protocol):
@@ -291,6 +332,7 @@ __all__ = [
     "wave_offsets",
     "GaitContext",
     "GaitScheduler",
+    "LegArrays",
     "LegStatus",
     "StandScheduler",
     "raibert_target",

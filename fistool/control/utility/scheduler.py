@@ -11,7 +11,7 @@ from numpy.typing import NDArray
 
 from fistool.control.gait import GaitContext
 from fistool.control.params import UtilityParams
-from fistool.control.state import STANCE, SWING
+from fistool.control.state import STANCE
 from fistool.control.utility.onset import liftoffs_tick
 from fistool.control.utility.recovery import _liftoff_x
 from fistool.control.utility.rules import (
@@ -246,14 +246,12 @@ class UtilityScheduler:
 
     # --- GaitScheduler ----------------------------------------------------------------------
     def liftoffs(self, ctx: GaitContext) -> list[int]:
-        kin, s, legs = ctx.kin, ctx.state, ctx.legs
-        swing = np.array([st.mode == SWING for st in legs])
-        landed = np.array([st.landed for st in legs])
-        since = np.array([st.since_s for st in legs])
+        kin, s = ctx.kin, ctx.state
+        a = ctx.leg_arrays()
         n_out = liftoffs_tick(
             self._kd,
             s.t_s, kin.R, kin.com, kin.foot_pos, kin.hip_pos, s.base_lin_vel, ctx.surface_vel,
-            ctx.v_cmd_world, swing, landed, since,
+            ctx.v_cmd_world, a.swing, a.landed, a.since_s,
             self._out,
         )  # fmt: skip
         out = self._out[:n_out].tolist()
@@ -324,14 +322,13 @@ class UtilityScheduler:
         return [k for k, p in enumerate(self._plants.tolist()) if p]
 
     def touchdown_target(self, ctx: GaitContext, leg: int) -> FloatArray:
-        s, legs = ctx.state, ctx.legs
-        st = legs[leg]
-        stance = np.array([lg.mode == STANCE and lg.landed for lg in legs])
+        s = ctx.state
+        st = ctx.legs[leg]
         target = np.empty(3)
         touchdown_tick(
             self._kd,
             leg, s.t_s, st.since_s, float(st.liftoff_pos[2]), s.base_lin_vel, ctx.kin.hip_pos,
-            ctx.v_cmd_world, stance, target,
+            ctx.v_cmd_world, ctx.leg_arrays().stance_landed, target,
         )  # fmt: skip
         return target
 
