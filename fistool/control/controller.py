@@ -322,6 +322,20 @@ class Controller:
         self._swing = np.zeros(n_legs, dtype=bool)  # legs in swing, this tick
         self._t = 0.0
         self._swing_scale: FloatArray | None = getattr(self.scheduler, "swing_scale", None)
+        self._v_cmd = np.zeros(3)  # the command in the world, this tick
+        # What the scheduler sees, one object whose state and command step() renews each tick.
+        self._ctx = GaitContext(
+            RobotState(0.0, *(np.zeros(0) for _ in range(6)), np.zeros(0, bool)),
+            self.kin,
+            Command(),
+            self.legs,
+            self._v_cmd,
+            self.surface_vel,
+            self.p.swing_time_s,
+            self.stance_time_s,
+            robot.hip_height_m,
+            self._arrays,
+        )
 
     def _leg_mass(self, joints: tuple[str, ...]) -> float:
         m = self.robot.model
@@ -355,7 +369,9 @@ class Controller:
         t = s.t_s
         yaw = math.atan2(kin.R_list[1][0], kin.R_list[0][0])
         cy, sy = math.cos(yaw), math.sin(yaw)
-        v_cmd = np.array([cy * cmd.vx_mps - sy * cmd.vy_mps, sy * cmd.vx_mps + cy * cmd.vy_mps, 0])
+        v_cmd = self._v_cmd
+        v_cmd[0] = cy * cmd.vx_mps - sy * cmd.vy_mps
+        v_cmd[1] = sy * cmd.vx_mps + cy * cmd.vy_mps
 
         # Velocity of the surface under the stance feet (leg kinematics only), low-passed.
         # Only feet that have carried the body for a while: a foot that has just landed still
@@ -377,18 +393,8 @@ class Controller:
             sv[0] = sx + a * (vx_sum / n - sx)
             sv[1] = sy_ + a * (vy_sum / n - sy_)
 
-        ctx = GaitContext(
-            s,
-            kin,
-            cmd,
-            self.legs,
-            v_cmd,
-            self.surface_vel,
-            self.p.swing_time_s,
-            self.stance_time_s,
-            self.robot.hip_height_m,
-            self._arrays,
-        )
+        ctx = self._ctx
+        ctx.state, ctx.cmd = s, cmd
         # Swing endings: early contact, or late and reaching down.
         T = self.p.swing_time_s
         contact = s.foot_contact.tolist()
@@ -539,7 +545,7 @@ class Controller:
         wrench = np.empty(6)
         self._ref_yaw = _pd_wrench(
             ex, ey, self._ref_yaw, s.base_pos, s.base_lin_vel, s.base_ang_vel, v_cmd,
-            cmd.yaw_rate_rps, kin.R, kin.foot_pos, np.array(stance), dt, self.base_height,
+            cmd.yaw_rate_rps, kin.R, kin.foot_pos, self._arrays.stance, dt, self.base_height,
             g.kp_xy, g.kd_xy, lateral, kpl, kdl, g.kp_height, g.kd_height,
             g.kp_att, g.kd_att, self.robot.mass_kg, g.ki_pitch, self._pitch_int, self.Ig, wrench,
         )  # fmt: skip

@@ -54,12 +54,14 @@ class LegArrays:
 
     Attributes:
         swing: the leg swings.
+        stance: the leg is in stance (``~swing``).
         landed: its :attr:`LegStatus.landed`.
         stance_landed: in stance and landed (it carries the body).
         since_s: its :attr:`LegStatus.since_s`, s.
     """
 
     swing: NDArray[np.bool_]
+    stance: NDArray[np.bool_]
     landed: NDArray[np.bool_]
     stance_landed: NDArray[np.bool_]
     since_s: FloatArray
@@ -67,7 +69,7 @@ class LegArrays:
     @classmethod
     def of(cls, legs: list[LegStatus]) -> LegArrays:
         n = len(legs)
-        out = cls(np.zeros(n, bool), np.zeros(n, bool), np.zeros(n, bool), np.zeros(n))
+        out = cls(*(np.zeros(n, bool) for _ in range(4)), np.zeros(n))
         for k, st in enumerate(legs):
             out.put(k, st)
         return out
@@ -76,6 +78,7 @@ class LegArrays:
         """Leg ``k``'s entries from its status ``st``."""
         swing = st.mode != STANCE
         self.swing[k] = swing
+        self.stance[k] = not swing
         self.landed[k] = st.landed
         self.stance_landed[k] = st.landed and not swing
         self.since_s[k] = st.since_s
