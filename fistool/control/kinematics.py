@@ -188,11 +188,11 @@ class Kinematics:
             self._q_idx, self._v_idx, q, v, R,
         )  # fmt: skip
         pin.computeJointJacobians(m, data, q)
-        pin.updateFramePlacements(m, data)
         self.gravity = pin.computeGeneralizedGravity(m, data, q)[self._v_slice]
-        oMf, foot_pos = data.oMf, self.foot_pos
+        # Only the feet's frames (all of them cost 10 us, mostly reading them back).
+        foot_pos, place = self.foot_pos, pin.updateFramePlacement
         for k, fid in enumerate(self.foot_ids):
-            foot_pos[k] = oMf[fid].translation
+            foot_pos[k] = place(m, data, fid).translation
         _foot_kinematics(
             data.J, self._supports, v, self._v_idx, foot_pos, s.base_pos, R, self.hip_base,
             self.com_base, self._J_all, self.J_act, self.foot_vel, self.hip_pos, self.com,
