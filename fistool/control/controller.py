@@ -33,7 +33,7 @@ from fistool.control.kinematics import Kinematics
 from fistool.control.params import ControllerParams, swing_time_for
 from fistool.control.state import STANCE, SWING, Command, RobotState, yaw_of
 from fistool.control.support import support_sway
-from fistool.control.swing import swing_force
+from fistool.control.swing import swing_forces
 from fistool.control.utility import UtilityScheduler
 from fistool.records import Field, RecordLayout, per_leg, prefixed
 from fistool.robot.model import RobotModel
@@ -297,13 +297,14 @@ class Controller:
         )
         self.legs = [LegStatus() for _ in range(n_legs)]
         self._arrays = LegArrays.of(self.legs)  # kept in step with self.legs by step()
+        self._arrays.bind(self.legs)
         self.dt = 1.0 / rate_hz
         self.step_height = self.p.step_height_m or 0.25 * robot.hip_height_m
         self.kp_swing = self.p.swing_kp_per_kg * robot.mass_kg
         leg_mass = [self._leg_mass(leg.joint_names) for leg in robot.legs]
-        self.kd_swing = [
-            2 * self.p.swing_damping_ratio * np.sqrt(self.kp_swing * m) for m in leg_mass
-        ]
+        self.kd_swing = np.array(
+            [2 * self.p.swing_damping_ratio * np.sqrt(self.kp_swing * m) for m in leg_mass]
+        )
         self.base_height = float(robot.q_standing[2])
         frac = self.p.balance.support_margin_frac
         self.support_margin_m = None if frac is None else frac * robot.stance_half_width_m
@@ -322,6 +323,7 @@ class Controller:
         self._swing = np.zeros(n_legs, dtype=bool)  # legs in swing, this tick
         self._t = 0.0
         self._swing_scale: FloatArray | None = getattr(self.scheduler, "swing_scale", None)
+        self._swing_times = np.zeros(n_legs)  # each leg's swing time this tick, s
         self._v_cmd = np.zeros(3)  # the command in the world, this tick
         # What the scheduler sees, one object whose state and command step() renews each tick.
         self._ctx = GaitContext(
@@ -353,11 +355,21 @@ class Controller:
         self.kin.update(s)
         for k, st in enumerate(self.legs):
             st.mode, st.since_s, st.steps, st.landed = STANCE, s.t_s, 0, True
-            st.liftoff_pos = self.kin.foot_pos[k].copy()
-            st.target = self.kin.foot_pos[k].copy()
+            st.liftoff_pos[:] = self.kin.foot_pos[k]
+            st.target[:] = self.kin.foot_pos[k]
             self._arrays.put(k, st)
         self._ref_xy = s.base_pos[:2].copy()
         self._ref_yaw = yaw_of(self.kin.R)
+
+    def sync_legs(self) -> None:
+        """Take :attr:`legs` as they are now: what :meth:`step` and the scheduler's kernels
+        read is kept as arrays, current as long as only :meth:`step` changes the legs; call
+        this after changing a leg's status from outside (a test setting up a swing)."""
+        a = self._arrays
+        for k, st in enumerate(self.legs):
+            a.put(k, st)
+            a.liftoff_pos[k], a.target[k] = st.liftoff_pos, st.target
+        a.bind(self.legs)
 
     def step(self, s: RobotState, cmd: Command) -> FloatArray:
         """The joint torques for this tick (see the class docstring); :meth:`write_terms`
@@ -413,7 +425,7 @@ class Controller:
             st = self.legs[k]
             if st.mode == STANCE:
                 st.mode, st.since_s = SWING, t
-                st.liftoff_pos = kin.foot_pos[k].copy()
+                st.liftoff_pos[:] = kin.foot_pos[k]
                 st.plant = False
                 arrays.put(k, st)
         plants = getattr(self.scheduler, "plants", None)
@@ -424,7 +436,8 @@ class Controller:
                     # Plant now: straight down from where the foot is (swing's reaching phase).
                     st.plant = True
                     st.since_s = min(st.since_s, t - self._swing_time(k, T))
-                    st.target = np.array([*kin.foot_pos[k, :2], st.liftoff_pos[2]])
+                    x, y, _ = kin.foot_pos[k].tolist()
+                    st.target[:] = (x, y, st.liftoff_pos[2])
                     arrays.put(k, st)
 
         stance_mask = tuple([st.mode == STANCE for st in self.legs])
@@ -470,21 +483,24 @@ class Controller:
         """``(n_legs, 3)`` each swing leg's Cartesian PD force on its foot (N, world) toward
         its reference on the way to its touchdown target (re-planned here, every tick); zero
         on stance legs. Which legs swing is left in ``self._swing``."""
-        kin, t = self.kin, ctx.state.t_s
-        kp = self.kp_swing
-        out = np.zeros((len(self.legs), 3))
+        kin = self.kin
+        arrays = self._arrays
         swing = self._swing
+        swing[:] = arrays.swing
         for k, st in enumerate(self.legs):
-            swing[k] = st.mode != STANCE
-            if not swing[k]:
-                continue
-            if not st.plant:
-                st.target = self.scheduler.touchdown_target(ctx, k)
-            Tk = self._swing_time(k, T)
-            out[k] = swing_force(
-                st.liftoff_pos, st.target, (t - st.since_s) / Tk, self.step_height, Tk, kp,
-                self.kd_swing[k], kin.foot_pos[k], kin.foot_vel[k],
-            )  # fmt: skip
+            if st.mode != STANCE and not st.plant:
+                st.target[:] = self.scheduler.touchdown_target(ctx, k)
+        scale = self._swing_scale
+        times = self._swing_times
+        if scale is None:
+            times[:] = T
+        else:
+            np.multiply(scale, T, out=times)
+        out = np.empty((len(self.legs), 3))
+        swing_forces(
+            swing, arrays.liftoff_pos, arrays.target, arrays.since_s, ctx.state.t_s, times,
+            self.step_height, self.kp_swing, self.kd_swing, kin.foot_pos, kin.foot_vel, out,
+        )  # fmt: skip
         return out
 
     def _update_sway(self, ctx: GaitContext) -> None:

@@ -49,15 +49,19 @@ class LegStatus:
 
 @dataclass
 class LegArrays:
-    """The legs' :class:`LegStatus` as arrays, what compiled kernels take (``(n_legs,)``
-    each, leg order); the controller keeps them in step with its legs as modes change.
+    """The legs' :class:`LegStatus` as arrays, what compiled kernels take (leg order); the
+    controller keeps them in step with its legs as modes change.
 
     Attributes:
-        swing: the leg swings.
-        stance: the leg is in stance (``~swing``).
-        landed: its :attr:`LegStatus.landed`.
-        stance_landed: in stance and landed (it carries the body).
-        since_s: its :attr:`LegStatus.since_s`, s.
+        swing: ``(n_legs,)`` the leg swings.
+        stance: ``(n_legs,)`` the leg is in stance (``~swing``).
+        landed: ``(n_legs,)`` its :attr:`LegStatus.landed`.
+        stance_landed: ``(n_legs,)`` in stance and landed (it carries the body).
+        since_s: ``(n_legs,)`` its :attr:`LegStatus.since_s`, s.
+        steps: ``(n_legs,)`` its :attr:`LegStatus.steps`.
+        liftoff_pos, target: ``(n_legs, 3)`` its :attr:`LegStatus.liftoff_pos` and
+            :attr:`LegStatus.target`, world, m. The controller's legs hold views of these
+            rows (see :meth:`bind`), so they are current without :meth:`put`.
     """
 
     swing: NDArray[np.bool_]
@@ -65,23 +69,40 @@ class LegArrays:
     landed: NDArray[np.bool_]
     stance_landed: NDArray[np.bool_]
     since_s: FloatArray
+    steps: NDArray[np.int64]
+    liftoff_pos: FloatArray
+    target: FloatArray
 
     @classmethod
     def of(cls, legs: list[LegStatus]) -> LegArrays:
+        """The arrays of ``legs`` as they are now (a copy)."""
         n = len(legs)
-        out = cls(*(np.zeros(n, bool) for _ in range(4)), np.zeros(n))
+        out = cls(
+            *(np.zeros(n, bool) for _ in range(4)),
+            np.zeros(n),
+            np.zeros(n, np.int64),
+            np.array([st.liftoff_pos for st in legs], dtype=float).reshape(n, 3),
+            np.array([st.target for st in legs], dtype=float).reshape(n, 3),
+        )
         for k, st in enumerate(legs):
             out.put(k, st)
         return out
 
+    def bind(self, legs: list[LegStatus]) -> None:
+        """Give each of ``legs`` views of its rows of :attr:`liftoff_pos` and :attr:`target`
+        (whoever then writes them writes in place)."""
+        for k, st in enumerate(legs):
+            st.liftoff_pos, st.target = self.liftoff_pos[k], self.target[k]
+
     def put(self, k: int, st: LegStatus) -> None:
-        """Leg ``k``'s entries from its status ``st``."""
+        """Leg ``k``'s scalar entries from its status ``st``."""
         swing = st.mode != STANCE
         self.swing[k] = swing
         self.stance[k] = not swing
         self.landed[k] = st.landed
         self.stance_landed[k] = st.landed and not swing
         self.since_s[k] = st.since_s
+        self.steps[k] = st.steps
 
 
 @dataclass

@@ -74,3 +74,33 @@ def swing_force(
     for i in range(3):
         out[i] = kp * (p_ref[i] - foot_pos[i]) + kd * (v_ref[i] - foot_vel[i])
     return out
+
+
+@numba.njit(cache=True)
+def swing_forces(
+    swing: NDArray[np.bool_],
+    liftoff_pos: FloatArray,
+    target: FloatArray,
+    since_s: FloatArray,
+    t: float,
+    swing_time_s: FloatArray,
+    height_m: float,
+    kp: float,
+    kd: FloatArray,
+    foot_pos: FloatArray,
+    foot_vel: FloatArray,
+    out: FloatArray,
+) -> None:
+    """:func:`swing_force` of every swinging leg ``k`` into ``out[k]`` (zero on the others),
+    all ``(n_legs, 3)`` in leg order: its swing from ``liftoff_pos[k]`` to ``target[k]``,
+    begun at ``since_s[k]``, lasting ``swing_time_s[k]``, with gains ``kp`` and ``kd[k]``."""
+    for k in range(swing.shape[0]):
+        if not swing[k]:
+            out[k, 0] = out[k, 1] = out[k, 2] = 0.0
+            continue
+        Tk = swing_time_s[k]
+        f = swing_force(
+            liftoff_pos[k], target[k], (t - since_s[k]) / Tk, height_m, Tk, kp, kd[k],
+            foot_pos[k], foot_vel[k],
+        )  # fmt: skip
+        out[k, 0], out[k, 1], out[k, 2] = f[0], f[1], f[2]

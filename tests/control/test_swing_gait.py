@@ -163,6 +163,7 @@ def test_the_stance_feet_are_asked_for_what_a_swing_leg_takes(reaction):
         st.liftoff_pos = c.kin.foot_pos[0].copy()
         st.plant = True  # keep the target below
         st.target = st.liftoff_pos + np.array([0.1, 0.0, 0.0])
+        c.sync_legs()
         solve, forces = c.qp.solve, c._swing_forces
         c.qp.solve = lambda w, *a, _s=solve, _on=on: (
             wrenches.__setitem__(_on, w.copy()) or _s(w, *a)
