@@ -218,6 +218,45 @@ def _joint_torques(
         tau[j] = min(max(gravity[j] + acc, tau_lo[j]), tau_hi[j])
 
 
+@numba.njit(cache=True)
+def _write_terms(
+    v: FloatArray,
+    c_legs: NDArray[np.intp],
+    c_body: NDArray[np.intp],
+    swing: NDArray[np.bool_],
+    since_s: FloatArray,
+    t: float,
+    steps: NDArray[np.int64],
+    target: FloatArray,
+    forces: FloatArray,
+    wrench: FloatArray,
+    surface_vel: FloatArray,
+    qp_iterations: int,
+    qp_solved: bool,
+    qp_failures: int,
+    sway: FloatArray,
+) -> None:
+    """:meth:`Controller.write_terms`: per leg its swing flag, time in mode, steps, target and
+    force asked (``c_legs``, in that order), then the body's fields (``c_body``)."""
+    i = 0
+    for k in range(swing.shape[0]):
+        v[c_legs[i]] = 1.0 if swing[k] else 0.0
+        v[c_legs[i + 1]] = t - since_s[k]
+        v[c_legs[i + 2]] = steps[k]
+        for j in range(3):
+            v[c_legs[i + 3 + j]] = target[k, j]
+            v[c_legs[i + 6 + j]] = forces[k, j]
+        i += 9
+    for j in range(6):
+        v[c_body[j]] = wrench[j]
+    for j in range(3):
+        v[c_body[6 + j]] = surface_vel[j]
+    v[c_body[9]] = qp_iterations
+    v[c_body[10]] = 1.0 if qp_solved else 0.0
+    v[c_body[11]] = qp_failures
+    v[c_body[12]], v[c_body[13]] = sway[0], sway[1]
+
+
 def term_fields(
     legs: tuple[str, ...], sched_leg: list[Field], sched_gait: list[Field]
 ) -> list[Field]:
@@ -597,19 +636,14 @@ class Controller:
                 )  # fmt: skip
             ]
         )
-        self._c_terms = np.concatenate([self._c_legs, self._c_body])
         self.scheduler.bind_terms(layout, f"{prefix}.legs", f"{prefix}.gait")
 
     def write_terms(self, v: FloatArray) -> None:
         """This tick's internals into record ``v`` (after :meth:`step`, :meth:`bind_terms`)."""
-        t = self._t
-        vals: list[float] = []
-        for st, f in zip(self.legs, self._forces.tolist(), strict=True):
-            vals += (st.mode == SWING, t - st.since_s, st.steps, *st.target.tolist(), *f)
-        qp = self.qp
-        vals += self._wrench.tolist()
-        vals += self.surface_vel.tolist()
-        vals += (qp.last_iterations, qp.solved, qp.failures)
-        vals += self.sway.tolist()
-        v[self._c_terms] = vals  # one assignment: per leg, then the body's
+        a, qp = self._arrays, self.qp
+        _write_terms(
+            v, self._c_legs, self._c_body, a.swing, a.since_s, self._t, a.steps, a.target,
+            self._forces, self._wrench, self.surface_vel, qp.last_iterations, qp.solved,
+            qp.failures, self.sway,
+        )  # fmt: skip
         self.scheduler.write_terms(v)
