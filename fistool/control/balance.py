@@ -293,7 +293,7 @@ class ForceQP:
         self.solved = exitflag > 0
         if not self.solved:
             self.failures += 1
-        if not self.solved or not math.isfinite(float(x.sum())):
+        if not self.solved or not math.isfinite(sum(x.tolist())):  # (x.sum(): 5 us a tick)
             # No solution within the torque limits: share the weight evenly.
             k = max(sum(stance), 1)
             x = np.array([[0.0, 0.0, 1.0 / k if st else 0.0] for st in stance]).ravel()

@@ -560,7 +560,7 @@ class Controller:
         if down < n_next:
             return  # fewer feet down than that support: they cannot move the CoM; hold
         if n_next < 3:
-            self.sway[:] = 0.0
+            self.sway.fill(0.0)
             return
         feet = self.kin.foot_pos.copy()
         for k, st in enumerate(self.legs):

@@ -32,9 +32,13 @@ class PushSchedule:
             for p in self.pushes
         ]
         self._world: dict[int, FloatArray] = {}
+        # The tick after the last push (no push to look for from there on).
+        self._end = max((k0 + n for k0, n in self.ticks), default=0)
 
     def force(self, tick: int, yaw: float) -> tuple[FloatArray, int]:
         """``(3,)`` world force (N) during control tick ``tick`` and the active push (-1: none)."""
+        if tick >= self._end:
+            return np.zeros(3), -1
         for i, (p, (k0, n)) in enumerate(zip(self.pushes, self.ticks, strict=True)):
             if k0 <= tick < k0 + n:
                 f = self._world.get(i)

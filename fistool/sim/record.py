@@ -147,6 +147,7 @@ class TickRecorder:
         # declares them; tick_layout() puts them first, the controller's (ctrl.*) after.
         self._n_runner = sum(1 for c in L.columns if not c.startswith("ctrl."))
         self._no_handle = np.full(3, math.nan)
+        self._no_speeds = np.zeros(0)
 
     def record(
         self,
@@ -165,7 +166,7 @@ class TickRecorder:
         filled = _fill_runner_record(
             self.values, qpos, qvel, q_adr, qd_adr, tau, w.R, w.v_over, w.v_surf,
             kin.foot_pos, kin.hip_pos, w.contact, w.force, w.surface,
-            cmd.vx_mps, cmd.vy_mps, cmd.yaw_rate_rps, np.asarray(w.speeds, dtype=np.float64),
+            cmd.vx_mps, cmd.vy_mps, cmd.yaw_rate_rps, np.array(w.speeds, dtype=np.float64) if w.speeds else self._no_speeds,
             w.f_ext, w.torque,
             w.push_i, w.tension, self._leash, handle,
         )  # fmt: skip

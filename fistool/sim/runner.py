@@ -33,7 +33,7 @@ from fistool.sim.disturbance import LeashModel, PushSchedule
 from fistool.sim.mjcf import compile_spec, pin_to_qpos, robot_spec, sim_index
 from fistool.sim.record import TickRecorder, TickWorld, surface_labels
 from fistool.sim.scenario import Scenario
-from fistool.sim.schedules import belt_speeds, command_at
+from fistool.sim.schedules import belt_speeds, command_values
 from fistool.sim.world import add_world, enable_belts, surface_at
 
 FloatArray = NDArray[np.float64]
@@ -247,6 +247,7 @@ class ScenarioRun:
         attach = np.array([hips[:, 0].max(), 0.0, 0.0])
         self.leash = LeashModel(sc.leash, attach, self.d.qpos[:3].copy()) if sc.leash else None
         self.rng = np.random.default_rng(sc.seed)
+        self._last_cmd, self._last_cmd_values = Command(), (0.0, 0.0, 0.0)
         self.base_height0 = float(self.d.qpos[2])
         self.notes = list(self.robot.notes) + list(self.rs.notes) + self.controller.notes
 
@@ -379,9 +380,12 @@ class ScenarioRun:
                 tick_contact[n_logged] = contact
                 n_logged += 1
                 # World at this tick.
-                speeds = belt_speeds(belts, t)
-                for gid, v in zip(self.belt_geoms, speeds, strict=True):
-                    m.geom_surfacevel[gid, 0] = -v
+                if belts:
+                    speeds = belt_speeds(belts, t)
+                    for gid, v in zip(self.belt_geoms, speeds, strict=True):
+                        m.geom_surfacevel[gid, 0] = -v
+                else:
+                    speeds = []
                 cmd = self._command(t)
                 s = self.state(contact)
                 tau = self.controller.step(s, cmd)
@@ -466,7 +470,10 @@ class ScenarioRun:
         return summary
 
     def _command(self, t: float) -> Command:
-        return command_at(self.sc.command, t, self.sc.command_ramp_s)
+        v = command_values(self.sc.command, t, self.sc.command_ramp_s)
+        if v != self._last_cmd_values:  # the same command as last tick: the same object
+            self._last_cmd, self._last_cmd_values = Command(*v), v
+        return self._last_cmd
 
     def _open_viewer(self, summary: RunSummary) -> Any:
         if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):

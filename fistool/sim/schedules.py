@@ -13,18 +13,24 @@ from fistool.sim.scenario import Belt, CommandSegment, Scenario, SpeedPoint
 
 def command_at(segments: tuple[CommandSegment, ...], t: float, ramp_s: float) -> Command:
     """The velocity command at ``t``: piecewise constant, each change ramped over ``ramp_s``."""
-    prev = (0.0, 0.0, 0.0)
-    cur = prev
+    return Command(*command_values(segments, t, ramp_s))
+
+
+def command_values(
+    segments: tuple[CommandSegment, ...], t: float, ramp_s: float
+) -> tuple[float, float, float]:
+    """:func:`command_at` as ``(vx_mps, vy_mps, yaw_rate_rps)``."""
+    cur = (0.0, 0.0, 0.0)
     for seg in segments:
         if t < seg.t_s:
             break
         target = (seg.vx_mps, seg.vy_mps, seg.yaw_rate_rps)
         if ramp_s > 0 and t < seg.t_s + ramp_s:
             a = (t - seg.t_s) / ramp_s
-            cur = tuple(p + a * (q - p) for p, q in zip(cur, target, strict=True))  # type: ignore[assignment]
-            return Command(*cur)
+            x, y, z = cur
+            return (x + a * (target[0] - x), y + a * (target[1] - y), z + a * (target[2] - z))
         cur = target
-    return Command(*cur)
+    return cur
 
 
 def scheduled(points: tuple[SpeedPoint, ...], t: float, ramp_s: float) -> float:
