@@ -363,6 +363,7 @@ class Controller:
         self._t = 0.0
         self._swing_scale: FloatArray | None = getattr(self.scheduler, "swing_scale", None)
         self._swing_times = np.zeros(n_legs)  # each leg's swing time this tick, s
+        self._touchdown_targets = getattr(self.scheduler, "touchdown_targets", None)
         self._v_cmd = np.zeros(3)  # the command in the world, this tick
         # What the scheduler sees, one object whose state and command step() renews each tick.
         self._ctx = GaitContext(
@@ -526,9 +527,13 @@ class Controller:
         arrays = self._arrays
         swing = self._swing
         swing[:] = arrays.swing
-        for k, st in enumerate(self.legs):
-            if st.mode != STANCE and not st.plant:
-                st.target[:] = self.scheduler.touchdown_target(ctx, k)
+        batch = self._touchdown_targets
+        if batch is not None:
+            batch(ctx, arrays.target)
+        else:
+            for k, st in enumerate(self.legs):
+                if st.mode != STANCE and not st.plant:
+                    st.target[:] = self.scheduler.touchdown_target(ctx, k)
         scale = self._swing_scale
         times = self._swing_times
         if scale is None:

@@ -57,6 +57,7 @@ class LegArrays:
         stance: ``(n_legs,)`` the leg is in stance (``~swing``).
         landed: ``(n_legs,)`` its :attr:`LegStatus.landed`.
         stance_landed: ``(n_legs,)`` in stance and landed (it carries the body).
+        plant: ``(n_legs,)`` its :attr:`LegStatus.plant`.
         since_s: ``(n_legs,)`` its :attr:`LegStatus.since_s`, s.
         steps: ``(n_legs,)`` its :attr:`LegStatus.steps`.
         liftoff_pos, target: ``(n_legs, 3)`` its :attr:`LegStatus.liftoff_pos` and
@@ -68,6 +69,7 @@ class LegArrays:
     stance: NDArray[np.bool_]
     landed: NDArray[np.bool_]
     stance_landed: NDArray[np.bool_]
+    plant: NDArray[np.bool_]
     since_s: FloatArray
     steps: NDArray[np.int64]
     liftoff_pos: FloatArray
@@ -78,7 +80,7 @@ class LegArrays:
         """The arrays of ``legs`` as they are now (a copy)."""
         n = len(legs)
         out = cls(
-            *(np.zeros(n, bool) for _ in range(4)),
+            *(np.zeros(n, bool) for _ in range(5)),
             np.zeros(n),
             np.zeros(n, np.int64),
             np.array([st.liftoff_pos for st in legs], dtype=float).reshape(n, 3),
@@ -101,6 +103,7 @@ class LegArrays:
         self.stance[k] = not swing
         self.landed[k] = st.landed
         self.stance_landed[k] = st.landed and not swing
+        self.plant[k] = st.plant
         self.since_s[k] = st.since_s
         self.steps[k] = st.steps
 
@@ -148,7 +151,11 @@ class GaitScheduler(Protocol):
         ...
 
     def touchdown_target(self, ctx: GaitContext, leg: int) -> FloatArray:
-        """``(3,)`` touchdown target of swinging leg ``leg``, world, m (re-planned every tick)."""
+        """``(3,)`` touchdown target of swinging leg ``leg``, world, m (re-planned every tick).
+
+        A scheduler may also have ``touchdown_targets(ctx, target)``: the same for every
+        swinging leg not planted (``ctx.leg_arrays()``), into its row of ``(n_legs, 3)``
+        ``target``, in leg order (the controller then calls it once a tick instead)."""
         ...
 
     def next_support(self, ctx: GaitContext) -> NDArray[np.bool_] | None:
@@ -223,6 +230,34 @@ def _raibert(
     target[0], target[1], target[2] = hx + dx, hy + dy, z
 
 
+@numba.njit(cache=True)
+def _raibert_legs(
+    swing: NDArray[np.bool_],
+    plant: NDArray[np.bool_],
+    t: float,
+    since_s: FloatArray,
+    swing_time_s: float,
+    v: FloatArray,
+    hip_pos: FloatArray,
+    R: FloatArray,
+    off_y: FloatArray,
+    v_surface: FloatArray,
+    v_cmd: FloatArray,
+    k: float,
+    half_stance: float,
+    max_step_m: float,
+    liftoff_pos: FloatArray,
+    target: FloatArray,
+) -> None:
+    """:func:`_raibert` of every swinging leg not planted, into its row of ``target``."""
+    for leg in range(swing.shape[0]):
+        if swing[leg] and not plant[leg]:
+            _raibert(
+                swing_time_s - (t - since_s[leg]), v, hip_pos[leg], R, off_y[leg], v_surface,
+                v_cmd, k, half_stance, max_step_m, liftoff_pos[leg, 2], target[leg],
+            )  # fmt: skip
+
+
 def _side_ranks(hips: FloatArray) -> list[tuple[int, int, int]]:
     """Per leg: side (0 left, 1 right), rank front to back on its side, legs on that side."""
     side = [0 if y >= 0 else 1 for y in hips[:, 1]]
@@ -263,6 +298,11 @@ class StandScheduler:
 
     def touchdown_target(self, ctx: GaitContext, leg: int) -> FloatArray:
         return ctx.legs[leg].liftoff_pos
+
+    def touchdown_targets(self, ctx: GaitContext, target: FloatArray) -> None:
+        a = ctx.leg_arrays()
+        for k in np.flatnonzero(a.swing & ~a.plant):
+            target[k] = a.liftoff_pos[k]
 
     def next_support(self, ctx: GaitContext) -> NDArray[np.bool_] | None:
         return None
@@ -305,6 +345,7 @@ class ClockedScheduler:
         self.gain = raibert_gain
         self.max_step_m = max_step_m
         self.last_cycle = [-1] * len(leg_names)
+        self._foot_offset_y: FloatArray | None = None  # per leg, from the robot (first use)
         self.phase = 0.0
 
     def liftoffs(self, ctx: GaitContext) -> list[int]:
@@ -323,6 +364,19 @@ class ClockedScheduler:
 
     def touchdown_target(self, ctx: GaitContext, leg: int) -> FloatArray:
         return raibert_target(ctx, leg, self.gain, self.max_step_m)
+
+    def touchdown_targets(self, ctx: GaitContext, target: FloatArray) -> None:
+        """:meth:`touchdown_target` of every swinging leg not planted, into ``target``."""
+        s, kin, a = ctx.state, ctx.kin, ctx.leg_arrays()
+        off_y = self._foot_offset_y
+        if off_y is None:
+            off_y = self._foot_offset_y = np.array([leg.foot_offset_y for leg in kin.robot.legs])
+        _raibert_legs(
+            a.swing, a.plant, s.t_s, a.since_s, ctx.swing_time_s, s.base_lin_vel, kin.hip_pos,
+            kin.R, off_y, ctx.surface_vel, ctx.v_cmd_world,
+            self.gain * (ctx.hip_height_m / GRAVITY) ** 0.5, 0.5 * ctx.stance_time_s,
+            self.max_step_m, a.liftoff_pos, target,
+        )  # fmt: skip
 
     def next_support(self, ctx: GaitContext) -> NDArray[np.bool_] | None:
         """Every leg but the stance legs the clock lifts next (those whose next lift-off falls

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from fistool.control.controller import Controller, ControllerParams
-from fistool.control.gait import GaitContext, raibert_target
+from fistool.control.gait import GaitContext, LegStatus, raibert_target
 from fistool.control.kinematics import Kinematics
 from fistool.control.state import STANCE, SWING, Command
 from fistool.control.swing import swing_reference
@@ -177,3 +177,33 @@ def test_the_stance_feet_are_asked_for_what_a_swing_leg_takes(reaction):
     r = c.kin.foot_pos[0] - c.kin.com
     expected = np.concatenate([np.zeros(3), np.cross(r, F)]) if reaction else np.zeros(6)
     np.testing.assert_allclose(wrenches[True] - wrenches[False], expected, atol=1e-9)
+
+
+@pytest.mark.parametrize("kind", ["baseline-trot", "stand"])
+def test_the_targets_of_all_swinging_legs_at_once_equal_each_legs_own(go1, kind):
+    # The controller asks for every swing's target in one call (touchdown_targets); it must
+    # give what touchdown_target gives leg by leg, and leave stance and planted legs alone.
+    kin = Kinematics(go1)
+    s = _state(go1)
+    s.base_lin_vel = np.array([0.4, -0.1, 0.0])
+    kin.update(s)
+    modes, since = [SWING, SWING, STANCE, SWING], [0.0, 0.05, 0.0, 0.1]
+    legs = [
+        LegStatus(mode=modes[k], since_s=since[k], liftoff_pos=kin.foot_pos[k] + [0.01 * k, 0, 0])
+        for k in range(4)
+    ]
+    legs[3].plant = True
+    s.t_s = 0.15
+    ctx = GaitContext(
+        s, kin, Command(0.3), legs, np.array([0.3, 0, 0]), np.array([-0.1, 0, 0]), 0.25, 0.3,
+        go1.hip_height_m,
+    )  # fmt: skip
+    sched = Controller(go1, ControllerParams(kind=kind)).scheduler
+    own = {k: sched.touchdown_target(ctx, k) for k in (0, 1)}
+    out = np.full((4, 3), np.nan)
+    sched.touchdown_targets(ctx, out)
+    for k, target in own.items():
+        np.testing.assert_array_equal(out[k], target)
+    assert np.isnan(out[[2, 3]]).all()
+    if kind == "baseline-trot":
+        assert not np.allclose(own[0][:2], own[1][:2])

@@ -789,3 +789,26 @@ def test_tick_params_name_every_field_once() -> None:
         tick_params(**{k: v for k, v in values.items() if k != "u_bar"})
     with pytest.raises(TypeError, match="unknown \\['u_barr'\\]"):
         tick_params(**values, u_barr=0.1)
+
+
+def test_the_targets_of_all_swinging_legs_at_once_equal_each_legs_own(go1):
+    # The controller asks for every swing's target in one call (touchdown_targets); it must
+    # give what touchdown_target gives leg by leg, and leave stance and planted legs alone.
+    robot, tables = go1
+    s = UtilityScheduler(robot, tables, Params2(), 0.25)
+    modes = [SWING, STANCE, SWING, SWING]
+    since = [0.9, 0.0, 0.95, 0.97]
+
+    def ctx(t):
+        c = _ctx(robot, np.full(4, -0.1), v=(0.4, 0.15), modes=modes, t=t, since=since)
+        c.legs[3].plant = True
+        return c
+
+    _, c = _settle(s, ctx, n=20)
+    own = {k: s.touchdown_target(c, k) for k in (0, 2)}
+    assert not np.allclose(own[0], own[2])  # two different swings
+    out = np.full((4, 3), np.nan)
+    s.touchdown_targets(c, out)
+    for k, target in own.items():
+        np.testing.assert_array_equal(out[k], target)
+    assert np.isnan(out[[1, 3]]).all()

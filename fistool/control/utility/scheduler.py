@@ -31,7 +31,7 @@ from fistool.control.utility.structs import (
     new_state,
     tick_params,
 )
-from fistool.control.utility.touchdown import touchdown_tick
+from fistool.control.utility.touchdown import touchdown_legs, touchdown_tick
 from fistool.errors import ParameterError
 from fistool.fis.query import FISQuery
 from fistool.fis.sets import BACKWARD, FORWARD
@@ -331,6 +331,14 @@ class UtilityScheduler:
             ctx.v_cmd_world, ctx.leg_arrays().stance_landed, target,
         )  # fmt: skip
         return target
+
+    def touchdown_targets(self, ctx: GaitContext, target: FloatArray) -> None:
+        """:meth:`touchdown_target` of every swinging leg not planted, into ``target``."""
+        s, a = ctx.state, ctx.leg_arrays()
+        touchdown_legs(
+            self._kd, a.swing, a.plant, s.t_s, a.since_s, a.liftoff_pos, s.base_lin_vel,
+            ctx.kin.hip_pos, ctx.v_cmd_world, a.stance_landed, target,
+        )  # fmt: skip
 
     @staticmethod
     def term_fields() -> tuple[list[Field], list[Field]]:

@@ -138,3 +138,27 @@ def touchdown_tick(
         stance,
         target,
     )
+
+
+@numba.njit(cache=True)
+def touchdown_legs(
+    d: KernelData,
+    swing: Any,
+    plant: Any,
+    t: Any,
+    since_s: Any,
+    liftoff_pos: Any,
+    base_vel: Any,
+    hip_pos: Any,
+    v_cmd: Any,
+    stance: Any,
+    target: Any,
+) -> None:
+    """:func:`touchdown_tick` of every swinging leg not planted, in leg order, into its row of
+    ``target`` (``(n_legs, 3)``)."""
+    for leg in range(swing.shape[0]):
+        if swing[leg] and not plant[leg]:
+            touchdown_tick(
+                d, leg, t, since_s[leg], liftoff_pos[leg, 2], base_vel, hip_pos, v_cmd, stance,
+                target[leg],
+            )  # fmt: skip
