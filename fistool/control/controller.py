@@ -177,6 +177,51 @@ def _pd_wrench(
 
 
 @numba.njit(cache=True)
+def _surface_and_landings(
+    t: float,
+    settle_s: float,
+    alpha: float,
+    foot_vel: FloatArray,
+    contact: NDArray[np.bool_],
+    swing_time_s: float,
+    swing_scale: FloatArray,
+    early_contact_phase: float,
+    stance: NDArray[np.bool_],
+    since_s: FloatArray,
+    landed: NDArray[np.bool_],
+    surface_vel: FloatArray,
+    ending: NDArray[np.bool_],
+) -> int:
+    """The tick's start, over the leg arrays: the ground-velocity estimate ``surface_vel``
+    low-passed (``alpha``) toward the mean velocity of the stance feet that have stood
+    ``settle_s`` or longer; then, into ``ending``, the legs whose mode changes now: a swing
+    that ends (contact after ``early_contact_phase`` of its time ``swing_time_s *
+    swing_scale[k]``, or no contact by 1.5 of it) and a stance foot that touches down for
+    the first time. Returns how many."""
+    settled = t - settle_s
+    n = 0
+    vx = vy = 0.0
+    for k in range(stance.shape[0]):
+        if stance[k] and since_s[k] <= settled:
+            n += 1
+            vx += foot_vel[k, 0]
+            vy += foot_vel[k, 1]
+    if n:
+        sx, sy = surface_vel[0], surface_vel[1]
+        surface_vel[0] = sx + alpha * (vx / n - sx)
+        surface_vel[1] = sy + alpha * (vy / n - sy)
+    m = 0
+    for k in range(stance.shape[0]):
+        if not stance[k]:
+            phase = (t - since_s[k]) / (swing_time_s * swing_scale[k])
+            ending[k] = (contact[k] and phase > early_contact_phase) or phase > 1.5
+        else:
+            ending[k] = contact[k] and not landed[k]
+        m += ending[k]
+    return m
+
+
+@numba.njit(cache=True)
 def _add_swing_moments(
     wrench: FloatArray,
     F_swing: FloatArray,
@@ -363,7 +408,25 @@ class Controller:
         self._t = 0.0
         self._swing_scale: FloatArray | None = getattr(self.scheduler, "swing_scale", None)
         self._swing_times = np.zeros(n_legs)  # each leg's swing time this tick, s
+        self._ones = np.ones(n_legs)  # the swing scale without a scheduler's own
+        self._ending = np.zeros(n_legs, dtype=bool)  # legs whose mode changes this tick
         self._touchdown_targets = getattr(self.scheduler, "touchdown_targets", None)
+        g = self.p.balance
+        # The body wrench's gains in _pd_wrench's order (fore-aft and lateral apart or not).
+        self._wrench_gains = (
+            g.kp_xy,
+            g.kd_xy,
+            g.kp_lateral is not None or g.kd_lateral is not None,
+            g.kp_xy if g.kp_lateral is None else g.kp_lateral,
+            g.kd_xy if g.kd_lateral is None else g.kd_lateral,
+            g.kp_height,
+            g.kd_height,
+            g.kp_att,
+            g.kd_att,
+            robot.mass_kg,
+            g.ki_pitch,
+        )
+        self._max_xy_error_m = g.max_xy_error_m
         self._v_cmd = np.zeros(3)  # the command in the world, this tick
         # What the scheduler sees, one object whose state and command step() renews each tick.
         self._ctx = GaitContext(
@@ -430,36 +493,25 @@ class Controller:
         # slides with the body it catches (go1 pushed sideways at 1.5 m/s: the estimate rose
         # to 0.56 m/s after a catching step, hid 40 % of the push from the capture point and
         # held the next step back by 50 ms).
-        settled = t - self.surface_settle_s
-        n = 0
-        vx_sum = vy_sum = 0.0
-        for v, st in zip(kin.foot_vel.tolist(), self.legs, strict=True):
-            if st.mode == STANCE and st.since_s <= settled:
-                n += 1
-                vx_sum += v[0]
-                vy_sum += v[1]
-        if n:
-            a = self.alpha_surface
-            sv = self.surface_vel
-            sx, sy_, _ = sv.tolist()
-            sv[0] = sx + a * (vx_sum / n - sx)
-            sv[1] = sy_ + a * (vy_sum / n - sy_)
-
+        arrays = self._arrays
+        T = self.p.swing_time_s
+        scale = self._swing_scale if self._swing_scale is not None else self._ones
+        contact = s.foot_contact
+        ending = _surface_and_landings(
+            t, self.surface_settle_s, self.alpha_surface, kin.foot_vel, contact, T, scale,
+            self.p.early_contact_phase, arrays.stance, arrays.since_s, arrays.landed,
+            self.surface_vel, self._ending,
+        )  # fmt: skip
         ctx = self._ctx
         ctx.state, ctx.cmd = s, cmd
-        # Swing endings: early contact, or late and reaching down.
-        T = self.p.swing_time_s
-        contact = s.foot_contact.tolist()
-        arrays = self._arrays
-        for k, st in enumerate(self.legs):
-            if st.mode == SWING:
-                phase = (t - st.since_s) / self._swing_time(k, T)
-                if (contact[k] and phase > self.p.early_contact_phase) or phase > 1.5:
+        if ending:  # a swing ends (early contact, or late and reaching down), a foot lands
+            for k in np.flatnonzero(self._ending).tolist():
+                st = self.legs[k]
+                if st.mode == SWING:
                     st.mode, st.since_s, st.steps = STANCE, t, st.steps + 1
-                    st.landed = contact[k]
-                    arrays.put(k, st)
-            elif contact[k] and not st.landed:
-                st.landed = True
+                    st.landed = bool(contact[k])
+                else:
+                    st.landed = True
                 arrays.put(k, st)
         for k in self.scheduler.liftoffs(ctx):
             st = self.legs[k]
@@ -534,12 +586,9 @@ class Controller:
             for k, st in enumerate(self.legs):
                 if st.mode != STANCE and not st.plant:
                     st.target[:] = self.scheduler.touchdown_target(ctx, k)
-        scale = self._swing_scale
+        scale = self._swing_scale if self._swing_scale is not None else self._ones
         times = self._swing_times
-        if scale is None:
-            times[:] = T
-        else:
-            np.multiply(scale, T, out=times)
+        np.multiply(scale, T, out=times)
         out = np.empty((len(self.legs), 3))
         swing_forces(
             swing, arrays.liftoff_pos, arrays.target, arrays.since_s, ctx.state.t_s, times,
@@ -579,26 +628,24 @@ class Controller:
     def _body_wrench(
         self, s: RobotState, v_cmd: FloatArray, cmd: Command, stance: tuple[bool, ...]
     ) -> FloatArray:
-        g = self.p.balance
         kin = self.kin
-        assert self._ref_xy is not None
-        lateral = g.kp_lateral is not None or g.kd_lateral is not None
-        kpl = g.kp_xy if g.kp_lateral is None else g.kp_lateral
-        kdl = g.kd_xy if g.kd_lateral is None else g.kd_lateral
+        ref = self._ref_xy
+        assert ref is not None
         # The position reference, clipped to the error limit, in Python: its norm is libm's
         # pow(x, 0.5), which compiled code turns into sqrt (different in the last bit).
         dt = self.dt
         vcx, vcy, _ = v_cmd.tolist()
         px, py, _ = s.base_pos.tolist()
-        rx, ry = self._ref_xy.tolist()
+        rx, ry = ref.tolist()
         rx, ry = rx + vcx * dt, ry + vcy * dt
         ex, ey = rx - px, ry - py
         n = (ex * ex + ey * ey) ** 0.5
-        if n > g.max_xy_error_m:  # pushed away: the reference follows
-            f = g.max_xy_error_m / n
+        max_error = self._max_xy_error_m
+        if n > max_error:  # pushed away: the reference follows
+            f = max_error / n
             ex, ey = ex * f, ey * f
             rx, ry = px + ex, py + ey
-        self._ref_xy[:] = (rx, ry)
+        ref[0], ref[1] = rx, ry
         if self.support_margin_m is not None:
             sx, sy = self.sway.tolist()
             ex, ey = ex + sx, ey + sy
@@ -606,8 +653,7 @@ class Controller:
         self._ref_yaw = _pd_wrench(
             ex, ey, self._ref_yaw, s.base_pos, s.base_lin_vel, s.base_ang_vel, v_cmd,
             cmd.yaw_rate_rps, kin.R, kin.foot_pos, self._arrays.stance, dt, self.base_height,
-            g.kp_xy, g.kd_xy, lateral, kpl, kdl, g.kp_height, g.kd_height,
-            g.kp_att, g.kd_att, self.robot.mass_kg, g.ki_pitch, self._pitch_int, self.Ig, wrench,
+            *self._wrench_gains, self._pitch_int, self.Ig, wrench,
         )  # fmt: skip
         return wrench
 
