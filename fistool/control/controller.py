@@ -90,6 +90,25 @@ def make_scheduler(robot: RobotModel, p: ControllerParams) -> tuple[GaitSchedule
 
 
 @numba.njit(cache=True)
+def _add_swing_moments(
+    wrench: FloatArray,
+    F_swing: FloatArray,
+    swing: NDArray[np.bool_],
+    foot_pos: FloatArray,
+    com: FloatArray,
+) -> None:
+    """Add to ``wrench[3:]`` the moment about the CoM each swing leg takes from the body,
+    ``(foot - CoM) x F`` for its foot force ``F_swing[k]``, N m, world."""
+    for k in range(swing.shape[0]):
+        if swing[k]:
+            fx, fy, fz = F_swing[k, 0], F_swing[k, 1], F_swing[k, 2]
+            rx, ry, rz = foot_pos[k, 0] - com[0], foot_pos[k, 1] - com[1], foot_pos[k, 2] - com[2]
+            wrench[3] += ry * fz - rz * fy
+            wrench[4] += rz * fx - rx * fz
+            wrench[5] += rx * fy - ry * fx
+
+
+@numba.njit(cache=True)
 def _pd_wrench(
     ex: float,
     ey: float,
@@ -118,11 +137,16 @@ def _pd_wrench(
     pitch_int: FloatArray,
     Ig: FloatArray,
     wrench: FloatArray,
+    swing_reaction: bool,
+    F_swing: FloatArray,
+    swing: NDArray[np.bool_],
+    com: FloatArray,
 ) -> float:
     """The body wrench from PD on the position error ``(ex, ey)`` (m, world), height, velocity
     and attitude: ``wrench[:3]`` the force (N), ``wrench[3:]`` the angular acceleration asked
     (rad/s^2, world) times the centroidal inertia ``Ig`` (base frame) turned to the world,
-    ``R Ig R^T`` (N m). Returns the new yaw reference."""
+    ``R Ig R^T`` (N m), plus (``swing_reaction``) the moments the swing legs take from the
+    body (:func:`_add_swing_moments`). Returns the new yaw reference."""
     vcx, vcy = v_cmd[0], v_cmd[1]
     pz = pos[2]
     vx, vy, vz = vel[0], vel[1], vel[2]
@@ -173,6 +197,8 @@ def _pd_wrench(
             Iij = RI[i, 0] * R[j, 0] + RI[i, 1] * R[j, 1] + RI[i, 2] * R[j, 2]
             acc += Iij * alpha[j]
         wrench[3 + i] = acc
+    if swing_reaction:
+        _add_swing_moments(wrench, F_swing, swing, foot_pos, com)
     return ref_yaw
 
 
@@ -219,25 +245,6 @@ def _surface_and_landings(
             ending[k] = contact[k] and not landed[k]
         m += ending[k]
     return m
-
-
-@numba.njit(cache=True)
-def _add_swing_moments(
-    wrench: FloatArray,
-    F_swing: FloatArray,
-    swing: NDArray[np.bool_],
-    foot_pos: FloatArray,
-    com: FloatArray,
-) -> None:
-    """Add to ``wrench[3:]`` the moment about the CoM each swing leg takes from the body,
-    ``(foot - CoM) x F`` for its foot force ``F_swing[k]``, N m, world."""
-    for k in range(swing.shape[0]):
-        if swing[k]:
-            fx, fy, fz = F_swing[k, 0], F_swing[k, 1], F_swing[k, 2]
-            rx, ry, rz = foot_pos[k, 0] - com[0], foot_pos[k, 1] - com[1], foot_pos[k, 2] - com[2]
-            wrench[3] += ry * fz - rz * fy
-            wrench[4] += rz * fx - rx * fz
-            wrench[5] += rx * fy - ry * fx
 
 
 @numba.njit(cache=True)
@@ -408,6 +415,7 @@ class Controller:
         self._t = 0.0
         self._swing_scale: FloatArray | None = getattr(self.scheduler, "swing_scale", None)
         self._swing_times = np.zeros(n_legs)  # each leg's swing time this tick, s
+        self._no_swing_forces = np.zeros((n_legs, 3))
         self._ones = np.ones(n_legs)  # the swing scale without a scheduler's own
         self._ending = np.zeros(n_legs, dtype=bool)  # legs whose mode changes this tick
         self._touchdown_targets = getattr(self.scheduler, "touchdown_targets", None)
@@ -532,21 +540,12 @@ class Controller:
                     st.target[:] = (x, y, st.liftoff_pos[2])
                     arrays.put(k, st)
 
-        stance_mask = tuple([st.mode == STANCE for st in self.legs])
+        stance_mask = tuple(arrays.stance.tolist())
         if self.support_margin_m is not None:
             self._update_sway(ctx)
         F_swing = self._swing_forces(ctx, T)
         swing = self._swing
-        wrench = self._body_wrench(s, v_cmd, cmd, stance_mask)
-        if self.p.swing_reaction:
-            # What the swing legs take from the body, the stance feet must give as well: a leg
-            # driven by force F at its foot takes the moment (foot - CoM) x F, mostly its hip
-            # torque's reaction, a pitch. Without it the body met each swing's pitch only once
-            # it had pitched. Only the moment: the force itself is a few per cent of the
-            # weight in walking, and in a recovery step it is mostly a foot pressing on the
-            # ground or joints at their limits, not momentum (with it anymal_c's clocked trot
-            # survived 19 of 24 pushes of 2 N s/kg, against 22 with the moment alone).
-            _add_swing_moments(wrench, F_swing, swing, kin.foot_pos, kin.com)
+        wrench = self._body_wrench(s, v_cmd, cmd, stance_mask, F_swing)
         gravity = kin.gravity
         if any(stance_mask):
             forces = self.qp.solve(
@@ -626,8 +625,16 @@ class Controller:
         self.sway[:] = support_sway(nxt, feet, aim, self.support_margin_m)
 
     def _body_wrench(
-        self, s: RobotState, v_cmd: FloatArray, cmd: Command, stance: tuple[bool, ...]
+        self,
+        s: RobotState,
+        v_cmd: FloatArray,
+        cmd: Command,
+        stance: tuple[bool, ...],
+        F_swing: FloatArray | None = None,
     ) -> FloatArray:
+        """The body wrench the stance feet are asked for (``(6,)``, N and N m, world), and
+        with ``F_swing`` (``(n_legs, 3)`` the swing legs' foot forces, N, world) the moments
+        those legs take from the body (``swing_reaction``)."""
         kin = self.kin
         ref = self._ref_xy
         assert ref is not None
@@ -654,6 +661,15 @@ class Controller:
             ex, ey, self._ref_yaw, s.base_pos, s.base_lin_vel, s.base_ang_vel, v_cmd,
             cmd.yaw_rate_rps, kin.R, kin.foot_pos, self._arrays.stance, dt, self.base_height,
             *self._wrench_gains, self._pitch_int, self.Ig, wrench,
+            # What the swing legs take from the body, the stance feet must give as well: a leg
+            # driven by force F at its foot takes the moment (foot - CoM) x F, mostly its hip
+            # torque's reaction, a pitch. Without it the body met each swing's pitch only once
+            # it had pitched. Only the moment: the force itself is a few per cent of the
+            # weight in walking, and in a recovery step it is mostly a foot pressing on the
+            # ground or joints at their limits, not momentum (with it anymal_c's clocked trot
+            # survived 19 of 24 pushes of 2 N s/kg, against 22 with the moment alone).
+            self.p.swing_reaction and F_swing is not None,
+            self._no_swing_forces if F_swing is None else F_swing, self._swing, kin.com,
         )  # fmt: skip
         return wrench
 

@@ -346,6 +346,7 @@ class ClockedScheduler:
         self.max_step_m = max_step_m
         self.last_cycle = [-1] * len(leg_names)
         self._foot_offset_y: FloatArray | None = None  # per leg, from the robot (first use)
+        self._supports: dict[tuple[bool, ...], NDArray[np.bool_]] = {}
         self.phase = 0.0
 
     def liftoffs(self, ctx: GaitContext) -> list[int]:
@@ -391,7 +392,12 @@ class ClockedScheduler:
         first = min(nxt)
         if first == math.inf:
             return None
-        return np.array([not n <= first + 1e-3 for n in nxt])
+        support = tuple([not n <= first + 1e-3 for n in nxt])
+        mask = self._supports.get(support)
+        if mask is None:  # one read-only array per support, made once
+            mask = self._supports[support] = np.array(support)
+            mask.flags.writeable = False
+        return mask
 
     @staticmethod
     def term_fields() -> tuple[list[Field], list[Field]]:

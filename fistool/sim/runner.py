@@ -247,6 +247,8 @@ class ScenarioRun:
         attach = np.array([hips[:, 0].max(), 0.0, 0.0])
         self.leash = LeashModel(sc.leash, attach, self.d.qpos[:3].copy()) if sc.leash else None
         self.rng = np.random.default_rng(sc.seed)
+        n = sc.sensor_noise
+        self._noisy = bool(n.base_vel_mps or n.base_omega_rps or n.joint_pos_rad or n.joint_vel_rps)
         self._last_cmd, self._last_cmd_values = Command(), (0.0, 0.0, 0.0)
         self.base_height0 = float(self.d.qpos[2])
         self.notes = list(self.robot.notes) + list(self.rs.notes) + self.controller.notes
@@ -282,8 +284,8 @@ class ScenarioRun:
             qvel[self._qd_adr],
             contact.copy(),
         )
-        n = self.sc.sensor_noise
-        if n.base_vel_mps or n.base_omega_rps or n.joint_pos_rad or n.joint_vel_rps:
+        if self._noisy:
+            n = self.sc.sensor_noise
             rng = self.rng
             s.base_lin_vel = s.base_lin_vel + rng.normal(0, n.base_vel_mps, 3)
             s.base_ang_vel = s.base_ang_vel + rng.normal(0, n.base_omega_rps, 3)
