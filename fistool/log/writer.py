@@ -161,6 +161,10 @@ class McapSink:
             metadata={LAYOUT_KEY: json.dumps(layout.to_json())},
         )
         self._enc = TickEncoder(layout)
+        # The SDK's channel under its Python wrapper, whose type checks cost 3 us a message
+        # (the wrapper's own log where a future SDK has no `base`).
+        base = getattr(self._state_ch, "base", None)
+        self._log_state = base.log if base is not None else self._log_wrapped
         self._pos = layout.cols("base.pos.*")
         self._quat = layout.cols("base.quat.*")  # w, x, y, z
         self._w.write_metadata(META_NAME, _meta_strings(meta))
@@ -177,7 +181,7 @@ class McapSink:
         enc, state_ch = self._enc, self._state_ch
         assert enc is not None and state_ch is not None and self._tf_ch is not None
         ns = int(round(t_s * 1e9))
-        state_ch.log(enc.encode(record), log_time=ns)
+        self._log_state(enc.encode(record), ns, None)
         self.messages += 1
         if ns < self._next_tf_ns:
             return
@@ -193,6 +197,10 @@ class McapSink:
         }
         self._tf_ch.log(orjson.dumps(tf), log_time=ns)
         self.messages += 1
+
+    def _log_wrapped(self, data: bytes, log_time: int, sink_id: int | None) -> None:
+        assert self._state_ch is not None
+        self._state_ch.log(data, log_time=log_time)
 
     def flush(self) -> None:
         """Write what is buffered. Raises ``OSError`` if the file could not be written (a

@@ -172,3 +172,24 @@ def test_a_write_the_sdk_could_not_make_is_an_oserror_at_the_next_flush(tmp_path
         sdk.removeHandler(handler)
     assert err.value.errno == errno.ENOSPC and "No space left on device" in str(err.value)
     assert seen == ["something else"]  # the per-message repeats never reach the user
+
+
+def test_the_sdk_channels_own_log_and_its_python_wrapper_write_the_same(tmp_path, monkeypatch):
+    # The sink logs through the SDK's channel under its Python wrapper (cheaper); an SDK
+    # without that attribute falls back to the wrapper, which must write the same messages.
+    fast = run_and_log("trot", ["duration_s=0.2"], out=tmp_path / "fast.mcap")
+    start = McapSink.start
+
+    def wrapped_start(self, *a, **k):
+        start(self, *a, **k)
+        assert self._log_state != self._log_wrapped  # the SDK here has the channel's base
+        self._log_state = self._log_wrapped
+
+    monkeypatch.setattr(McapSink, "start", wrapped_start)
+    slow = run_and_log("trot", ["duration_s=0.2"], out=tmp_path / "slow.mcap")
+    a, b = (read_log(r.log_path).messages["/state"] for r in (fast, slow))
+    assert len(a) == len(b) == 100
+    assert [t for t, _ in a] == [t for t, _ in b]
+    np.testing.assert_array_equal(
+        read_log(fast.log_path).values("/state"), read_log(slow.log_path).values("/state")
+    )
