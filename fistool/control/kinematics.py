@@ -153,6 +153,9 @@ class Kinematics:
         self._v_slice = as_slice(self.act_v)
 
         self.foot_ids = [m.getFrameId(leg.foot_frame) for leg in robot.legs]
+        # Live views of the feet's placements in ``data`` (Pinocchio updates them in place;
+        # reading each back through its SE3 object cost 2.7 us a foot in the loop).
+        self._foot_translations = [self.data.oMf[f].translation for f in self.foot_ids]
         self.hip_base = np.array([leg.hip_base for leg in robot.legs])
         self.n_legs = len(robot.legs)
         self.q = pin.neutral(m)
@@ -189,10 +192,10 @@ class Kinematics:
         )  # fmt: skip
         pin.computeJointJacobians(m, data, q)
         self.gravity = pin.computeGeneralizedGravity(m, data, q)[self._v_slice]
-        # Only the feet's frames (all of them cost 10 us, mostly reading them back).
-        foot_pos, place = self.foot_pos, pin.updateFramePlacement
-        for k, fid in enumerate(self.foot_ids):
-            foot_pos[k] = place(m, data, fid).translation
+        pin.updateFramePlacements(m, data)
+        foot_pos = self.foot_pos
+        for k, p in enumerate(self._foot_translations):
+            foot_pos[k] = p
         _foot_kinematics(
             data.J, self._supports, v, self._v_idx, foot_pos, s.base_pos, R, self.hip_base,
             self.com_base, self._J_all, self.J_act, self.foot_vel, self.hip_pos, self.com,
