@@ -156,6 +156,7 @@ class Kinematics:
         # Live views of the feet's placements in ``data`` (Pinocchio updates them in place;
         # reading each back through its SE3 object cost 2.7 us a foot in the loop).
         self._foot_translations = [self.data.oMf[f].translation for f in self.foot_ids]
+        self._J = self.data.J  # a live view as well (computeJointJacobians fills it)
         self.hip_base = np.array([leg.hip_base for leg in robot.legs])
         self.n_legs = len(robot.legs)
         self.q = pin.neutral(m)
@@ -197,7 +198,7 @@ class Kinematics:
         for k, p in enumerate(self._foot_translations):
             foot_pos[k] = p
         _foot_kinematics(
-            data.J, self._supports, v, self._v_idx, foot_pos, s.base_pos, R, self.hip_base,
+            self._J, self._supports, v, self._v_idx, foot_pos, s.base_pos, R, self.hip_base,
             self.com_base, self._J_all, self.J_act, self.foot_vel, self.hip_pos, self.com,
             self.foot_rel_com,
         )  # fmt: skip
