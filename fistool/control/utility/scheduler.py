@@ -168,6 +168,9 @@ class UtilityScheduler:
         self.rule = np.full(n, RULE_NONE, dtype=np.int64)
         self.partners = np.eye(n, dtype=np.bool_)
         self._plants = np.zeros(n, dtype=np.bool_)
+        self._next_support = np.zeros(n, dtype=np.bool_)  # next_support's answer, this tick
+        # The highest U_bar the attitude term may set: below it a lift-off is near.
+        self._u_near_liftoff = 0.5 * (1.0 + p.utility_threshold)
         self._swing_dir = np.full(n, -1, dtype=np.int64)
         self._caught = np.zeros(n, dtype=np.bool_)
         self.swing_scale = np.ones(n)  # each swing's duration, in nominal swing times
@@ -308,14 +311,12 @@ class UtilityScheduler:
         with it (after :meth:`liftoffs` this tick; legs in swing now land before it lifts);
         None while no leg is near a lift-off (every U above the highest U_bar the attitude
         term may set: a robot standing still)."""
-        # Plain floats: numpy's per-call cost on four numbers was most of this every tick.
-        k, u_min = -1, math.inf
-        for j, (u, st) in enumerate(zip(self.U.tolist(), ctx.legs, strict=True)):
-            if st.mode == STANCE and math.isfinite(u) and u < u_min:
-                k, u_min = j, u
-        if not u_min < 0.5 * (1.0 + self.p.utility_threshold):
+        out = self._next_support
+        if not _next_support(
+            self.U, ctx.leg_arrays().stance, self.partners, self._u_near_liftoff, out
+        ):
             return None
-        return ~self.partners[k]
+        return out
 
     def plants(self, ctx: GaitContext) -> list[int]:
         """Swinging legs the workspace rule (layer 4) asks to plant now."""
@@ -384,6 +385,29 @@ class UtilityScheduler:
 
     def write_terms(self, v: FloatArray) -> None:
         _write_utility_terms(self._kd, v, self._c_arrays, self._c_rec, self._c_gait)
+
+
+@numba.njit(cache=True)
+def _next_support(
+    U: FloatArray,
+    stance: NDArray[np.bool_],
+    partners: NDArray[np.bool_],
+    u_near: float,
+    out: NDArray[np.bool_],
+) -> bool:
+    """:meth:`UtilityScheduler.next_support` into ``out``: every leg but the stance leg of
+    lowest finite ``U`` and its ``partners``; False (``out`` untouched) unless that U is
+    below ``u_near``."""
+    k, u_min = -1, math.inf
+    for j in range(U.shape[0]):
+        u = U[j]
+        if stance[j] and math.isfinite(u) and u < u_min:
+            k, u_min = j, u
+    if not u_min < u_near:
+        return False
+    for j in range(U.shape[0]):
+        out[j] = not partners[k, j]
+    return True
 
 
 @numba.njit(cache=True)
