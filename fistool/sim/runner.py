@@ -279,7 +279,7 @@ class ScenarioRun:
             qpos[0:3],
             qpos[3:7],
             qvel[0:3],
-            R @ qvel[3:6],
+            R.dot(qvel[3:6]),  # (R @ v: the same BLAS call, at twice the dispatch cost)
             qpos[self._q_adr],
             qvel[self._qd_adr],
             contact.copy(),
