@@ -359,6 +359,8 @@ class ScenarioRun:
         wall0 = time.perf_counter()
         t = 0.0
         stop = _InterruptFlag()
+        no_torque = np.zeros(3)  # the torque on the base without a leash (never written)
+        xfrc_set = False  # the base's external force was set last tick (not yet zeroed)
         try:
             for tick in range(n_ticks):
                 if stop_requested is not None and tick % STOP_CHECK_TICKS == 0 and stop_requested():
@@ -396,18 +398,22 @@ class ScenarioRun:
                 r00, _, _, r10 = d.xmat[base_body, :4].tolist()
                 yaw = math.atan2(r10, r00)
                 f_push, push_i = self.pushes.force(tick, yaw)
-                f_ext = f_push.copy()
-                torque = np.zeros(3)
                 tension = 0.0
                 handle = None
                 if self.leash is not None:
+                    f_ext = f_push.copy()
                     att = d.qpos[0:3] + R @ self.leash.attach_base
                     att_vel = d.qvel[0:3] + np.cross(R @ d.qvel[3:6], att - d.qpos[0:3])
                     f_l, tension, handle = self.leash.force(t, att, att_vel)
                     f_ext += f_l
                     torque = np.cross(att - d.xipos[base_body], f_l)
-                d.xfrc_applied[base_body, :3] = f_ext
-                d.xfrc_applied[base_body, 3:] = torque
+                else:  # the push alone (it is not changed here: no copy)
+                    f_ext, torque = f_push, no_torque
+                if push_i >= 0 or self.leash is not None or xfrc_set:
+                    d.xfrc_applied[base_body, :3] = f_ext
+                    d.xfrc_applied[base_body, 3:] = torque
+                    # Written again next tick, zero or not, until nothing acts.
+                    xfrc_set = push_i >= 0 or self.leash is not None
                 # Speed over the surface under the base, along the heading.
                 b_i = self._belt_of_surface.get(under.name) if under.kind == "belt" else None
                 v_surf = -speeds[b_i] if b_i is not None else 0.0
