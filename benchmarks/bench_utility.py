@@ -19,7 +19,7 @@ import numpy as np
 
 
 def _ctx(robot, foot_x, modes, t, since, v=0.3):  # noqa: ANN001, ANN202
-    from fistool.control.gait import GaitContext, LegStatus
+    from fistool.control.gait import GaitContext, LegArrays, LegStatus
     from fistool.control.state import Command, RobotState
 
     hips = np.array([leg.hip_base for leg in robot.legs])
@@ -48,9 +48,11 @@ def _ctx(robot, foot_x, modes, t, since, v=0.3):  # noqa: ANN001, ANN202
     legs = [
         LegStatus(mode=m, since_s=since, liftoff_pos=feet[k].copy()) for k, m in enumerate(modes)
     ]
+    # The leg arrays as the controller keeps them (built once, not per call).
     return GaitContext(
-        s, kin, Command(), legs, np.zeros(3), np.zeros(3), 0.25, 0.3, robot.hip_height_m
-    )
+        s, kin, Command(), legs, np.zeros(3), np.zeros(3), 0.25, 0.3, robot.hip_height_m,
+        LegArrays.of(legs),
+    )  # fmt: skip
 
 
 def main() -> None:
@@ -80,17 +82,15 @@ def main() -> None:
                 sched.touchdown_target(c, k)
 
     def decide(sched: UtilityScheduler) -> float:
+        # As the controller asks: lift-offs, then every swing's touchdown target in one call.
+        targets = np.zeros((4, 3))
         for c in ctxs[:4]:  # compiled kernels: load (or compile) them before timing
             sched.liftoffs(c)
-            for k, st in enumerate(c.legs):
-                if st.mode == SWING:
-                    sched.touchdown_target(c, k)
+            sched.touchdown_targets(c, targets)
         t0 = time.perf_counter()
         for c in ctxs:
             sched.liftoffs(c)
-            for k, st in enumerate(c.legs):
-                if st.mode == SWING:
-                    sched.touchdown_target(c, k)
+            sched.touchdown_targets(c, targets)
         return (time.perf_counter() - t0) / n
 
     def explicit(T, m: int) -> float:  # noqa: ANN001
