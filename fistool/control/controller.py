@@ -411,7 +411,6 @@ class Controller:
         self._ref_yaw = 0.0
         self._wrench = np.zeros(6)
         self._forces = np.zeros((n_legs, 3))
-        self._swing = np.zeros(n_legs, dtype=bool)  # legs in swing, this tick
         self._t = 0.0
         self._swing_scale: FloatArray | None = getattr(self.scheduler, "swing_scale", None)
         self._swing_times = np.zeros(n_legs)  # each leg's swing time this tick, s
@@ -544,7 +543,7 @@ class Controller:
         if self.support_margin_m is not None:
             self._update_sway(ctx)
         F_swing = self._swing_forces(ctx, T)
-        swing = self._swing
+        swing = arrays.swing  # no mode changes from here on this tick
         wrench = self._body_wrench(s, v_cmd, cmd, stance_mask, F_swing)
         gravity = kin.gravity
         if any(stance_mask):
@@ -573,11 +572,10 @@ class Controller:
     def _swing_forces(self, ctx: GaitContext, T: float) -> FloatArray:
         """``(n_legs, 3)`` each swing leg's Cartesian PD force on its foot (N, world) toward
         its reference on the way to its touchdown target (re-planned here, every tick); zero
-        on stance legs. Which legs swing is left in ``self._swing``."""
+        on stance legs."""
         kin = self.kin
         arrays = self._arrays
-        swing = self._swing
-        swing[:] = arrays.swing
+        swing = arrays.swing
         out = np.zeros((len(self.legs), 3))
         if True not in swing.tolist():  # (a sixth of swing.any()'s cost)
             return out
@@ -608,11 +606,7 @@ class Controller:
             self.sway[:] = 0.0
             return
         n_next = nxt.tolist().count(True)
-        down = 0
-        for st in self.legs:
-            if st.mode == STANCE and st.landed:
-                down += 1
-        if down < n_next:
+        if self._arrays.stance_landed.tolist().count(True) < n_next:
             return  # fewer feet down than that support: they cannot move the CoM; hold
         if n_next < 3:
             self.sway.fill(0.0)
@@ -671,7 +665,7 @@ class Controller:
             # ground or joints at their limits, not momentum (with it anymal_c's clocked trot
             # survived 19 of 24 pushes of 2 N s/kg, against 22 with the moment alone).
             self.p.swing_reaction and F_swing is not None,
-            self._no_swing_forces if F_swing is None else F_swing, self._swing, kin.com,
+            self._no_swing_forces if F_swing is None else F_swing, self._arrays.swing, kin.com,
         )  # fmt: skip
         return wrench
 
