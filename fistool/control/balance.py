@@ -201,7 +201,7 @@ class ForceQP:
         # horizontal force gives way to the moments (BalanceGains.horizontal_force_weight).
         hw = gains.horizontal_force_weight
         self.scale = np.array([hw, hw, 3, 1 / L, 1 / L, 1 / L]) / self.mg
-        self._friction_force = gains.friction_margin * mu * self.mg  # N, all feet together
+        self.friction_force = gains.friction_margin * mu * self.mg  # N, all feet together
         self.A = np.zeros((6, n))  # maps x = F / (m g) to the scaled wrench
         for i in range(n_legs):
             self.A[0:3, 3 * i : 3 * i + 3] = np.diag(self.scale[:3] * self.mg)
@@ -280,7 +280,7 @@ class ForceQP:
         _fill_problem(
             A, C, self._lo, self._hi, r, self._moment_scale, J_act, self._torque_factor,
             lo_b, hi_b, swing_joint, tau_lo, tau_hi, gravity, self._inv_span, self.n_cone,
-            wrench, self.scale, self.gains.horizontal_force_weight, self._friction_force,
+            wrench, self.scale, self.gains.horizontal_force_weight, self.friction_force,
             self._reg, H, g,
         )  # fmt: skip
         if self._short_legs:

@@ -132,6 +132,9 @@ def _pd_wrench(
     kd_h: float,
     kp_att: float,
     kd_att: float,
+    kp_att_pushed: float,
+    kd_att_pushed: float,
+    friction_acc: float,
     mass: float,
     ki_pitch: float,
     pitch_int: FloatArray,
@@ -146,7 +149,9 @@ def _pd_wrench(
     and attitude: ``wrench[:3]`` the force (N), ``wrench[3:]`` the angular acceleration asked
     (rad/s^2, world) times the centroidal inertia ``Ig`` (base frame) turned to the world,
     ``R Ig R^T`` (N m), plus (``swing_reaction``) the moments the swing legs take from the
-    body (:func:`_add_swing_moments`). Returns the new yaw reference."""
+    body (:func:`_add_swing_moments`). The attitude gains go from ``kp_att``, ``kd_att`` to
+    ``kp_att_pushed``, ``kd_att_pushed`` as the horizontal acceleration asked nears
+    ``friction_acc`` (m/s^2, what friction gives all feet). Returns the new yaw reference."""
     vcx, vcy = v_cmd[0], v_cmd[1]
     pz = pos[2]
     vx, vy, vz = vel[0], vel[1], vel[2]
@@ -175,9 +180,16 @@ def _pd_wrench(
     e0 = 0.5 * (R[1, 2] - (sn * R[2, 0] + c * R[2, 1]))
     e1 = 0.5 * ((c * R[2, 0] - sn * R[2, 1]) - R[0, 2])
     e2 = 0.5 * ((sn * R[0, 0] + c * R[0, 1]) - (c * R[1, 0] - sn * R[1, 1]))
-    alpha[0] = kp_att * e0 - kd_att * omega[0]
-    alpha[1] = kp_att * e1 - kd_att * omega[1]
-    alpha[2] = kp_att * e2 + kd_att * (yaw_rate_cmd - omega[2])
+    # The attitude gains fall from kp_att, kd_att to their pushed values as the horizontal
+    # force asked nears what friction gives (as the QP's horizontal weight rises on it).
+    kp, kd = kp_att, kd_att
+    if kp_att_pushed != kp_att or kd_att_pushed != kd_att:
+        demand = min(math.hypot(ax, ay) / friction_acc, 1.0) if friction_acc > 0.0 else 1.0
+        kp += demand * (kp_att_pushed - kp_att)
+        kd += demand * (kd_att_pushed - kd_att)
+    alpha[0] = kp * e0 - kd * omega[0]
+    alpha[1] = kp * e1 - kd * omega[1]
+    alpha[2] = kp * e2 + kd * (yaw_rate_cmd - omega[2])
     if ki_pitch > 0.0:
         # Pitch about the heading's lateral axis, integrated; clamped where it alone would ask
         # what the PD asks at PITCH_INTEGRAL_LIMIT_RAD.
@@ -430,6 +442,9 @@ class Controller:
             g.kd_height,
             g.kp_att,
             g.kd_att,
+            g.kp_att if g.kp_att_pushed is None else g.kp_att_pushed,
+            g.kd_att if g.kd_att_pushed is None else g.kd_att_pushed,
+            self.qp.friction_force / robot.mass_kg,
             robot.mass_kg,
             g.ki_pitch,
         )

@@ -33,15 +33,32 @@ class BalanceGains:
             balance, which a diagonal support needs.
         max_xy_error_m: position error is clipped to this, so a pushed robot does not spring back
             hard; the reference follows the robot beyond it.
-        kp_att, kd_att: 1/s^2 and 1/s on roll, pitch and yaw.
+        kp_att, kd_att: 1/s^2 and 1/s on roll, pitch and yaw while the horizontal force asked
+            is small (walking): 1000 and 63, 5 Hz, critically damped. Each swing pitches the
+            body, twice a stride: 3.8 Hz in go1's utility trot at 0.3 m/s, 5.1 Hz in its
+            clocked trot. At 200 and 30 (2.3 Hz) the PD met those moments as the body's inertia
+            does, and the slower utility stride pitched more for the same unmodelled moment
+            (|pitch| p95 0.0047 against 0.0026 rad; 0.0021 against 0.0014 now).
+        kp_att_pushed, kd_att_pushed: the attitude gains once the horizontal force asked reaches
+            what friction gives all feet (``friction_margin mu m g``, a push), linear in that
+            force in between, as ``horizontal_force_weight`` rises on it; None: ``kp_att``,
+            ``kd_att`` throughout. A pushed body that may roll brings its swinging feet down
+            sooner, and the feet's friction goes into the force that stops it: with 1000 and 63
+            throughout, anymal_c's leg utility fell after a 1.5 N s/kg push at 315 deg that it
+            takes at 200 and 30, and over ``push-small`` (seed 0) the utility controller's
+            largest recovered impulses summed to 68.5 N s/kg against 72.5. With these
+            defaults they sum to 72.5 again, the clocked trot's to 72.5 (76.5 at 200 and 30
+            throughout), while the duel's median |roll| p95 (24 robot x scenario cells, seeds
+            0-2) fell from 0.006 to 0.0018 rad with leg utility and 0.005 to 0.0018 with the
+            clocked trot, and |pitch| p95 from 0.006 to 0.0024 and 0.004 to 0.0022.
         ki_pitch: 1/s^3 on the pitch error's integral (about the heading's lateral axis),
             clamped where it asks what ``kp_att`` asks at 0.05 rad; 0 (default): none. A leash
             pulls at a point above the CoM, a moment the body model lacks, which the PD meets
-            only with a static nose-down (utility control, seed 0: 0.011-0.013 rad on go1 and
-            a1). 400 (``kp_att`` over 0.5 s) takes it out (mean pitch below 1e-4 rad with
-            either controller, utility |pitch| p95 0.009-0.010 rad against 0.020-0.023), but
-            anymal_c walking at 0.3 m/s then survived fewer 2 N s/kg pushes (12 of 24 over
-            8 directions x seeds 0-2, against 17 of 24), so it is off by default.
+            only with a static nose-down (go1, clocked trot: 0.0011 rad; utility control at
+            ``kp_att`` 200: 0.011-0.013 rad on go1 and a1). ``kp_att`` over 0.5 s takes it out
+            (mean pitch below 1e-4 rad); at ``kp_att`` 200 it did so at a cost: anymal_c
+            walking at 0.3 m/s survived fewer 2 N s/kg pushes (12 of 24 over 8 directions x
+            seeds 0-2, against 17 of 24), so it is off by default.
         friction_margin: fraction of the friction coefficient the QP may use: the half-width
             of the square (and clipped) pyramid, or the radius the octagon is inscribed in.
         friction_pyramid: how the QP linearises the friction cone ``|F_t| <= mu F_z``:
@@ -80,8 +97,10 @@ class BalanceGains:
     kp_lateral: NonNegative | None = None
     kd_lateral: NonNegative | None = None
     max_xy_error_m: NonNegative = 0.1
-    kp_att: NonNegative = 200.0
-    kd_att: NonNegative = 30.0
+    kp_att: NonNegative = 1000.0
+    kd_att: NonNegative = 63.0
+    kp_att_pushed: NonNegative | None = 200.0
+    kd_att_pushed: NonNegative | None = 30.0
     ki_pitch: NonNegative = 0.0
     friction_margin: Annotated[float, Bounds(0.0, 1.0, low_open=True)] = 0.8
     friction_pyramid: str = "clipped"

@@ -331,3 +331,31 @@ def test_a_push_gets_the_horizontal_force_back(setup):
             for g in (BalanceGains(), BalanceGains(horizontal_force_weight=1.0))
         )
         assert np.allclose(f, f1, atol=1e-6) == same
+
+
+@pytest.mark.parametrize("demand", [0.0, 0.5, 1.0, 3.0])
+def test_attitude_gains_soften_as_the_force_asked_nears_friction(demand):
+    """Rolled by 0.02 rad and sliding sideways: the roll moment asked is kp_att's while the
+    horizontal force asked is small, kp_att_pushed's once it reaches what friction gives all
+    feet (a push), linear in between."""
+    from fistool.control.controller import ControllerParams
+    from fistool.control.state import Command
+
+    robot = load_robot("go1")
+    gains = BalanceGains(kp_xy=0.0, kd_xy=10.0, kd_att=0.0, kd_att_pushed=0.0)
+    c = Controller(robot, ControllerParams(kind="stand", balance=gains))
+    friction_acc = c.qp.friction_force / robot.mass_kg
+    roll = 0.02
+
+    def roll_moment(v_lateral: float) -> float:
+        s = standing_state(robot, v=np.array([0.0, v_lateral, 0.0]))
+        s.base_quat = np.array([np.cos(roll / 2), np.sin(roll / 2), 0.0, 0.0])
+        c.reset(s)
+        c.kin.update(s)
+        return c._body_wrench(s, np.zeros(3), Command(), (True,) * 4)[3]
+
+    still = roll_moment(0.0)
+    pushed = roll_moment(demand * friction_acc / gains.kd_xy)
+    kp = gains.kp_att + min(demand, 1.0) * (gains.kp_att_pushed - gains.kp_att)
+    assert still < 0  # the moment rolls the body back
+    assert pushed / still == pytest.approx(kp / gains.kp_att, rel=1e-9)

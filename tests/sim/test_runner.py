@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from fistool.control.params import BalanceGains
 from fistool.sim.runner import ScenarioRun
 from fistool.sim.scenario import list_scenarios, load_scenario
 
@@ -152,10 +153,10 @@ def test_on_split_walkway_2_the_body_sways_towards_the_board_legs_and_stays_leve
     """The board legs (left) stand and the belt legs step one at a time, so every lift leaves
     three feet whose diagonal edge runs under the centre. The body sways left, into each
     triangle, ahead of the lift (``controller.balance.support_margin_frac``); aimed at the
-    very edge (margin 0) it does not sway, and leans towards the swinging side: 0.0074 rad on
-    average with Cheetah 3's 0.25 s swings, 0.0040 with the sway (0.05 without it before the
-    QP let the horizontal force give way to the moments; 0.0033 with the sway before landing
-    feet were left out of the surface-velocity estimate for half a swing)."""
+    very edge (margin 0) it does not sway, and leans towards the swinging side: 0.0021 rad on
+    average with Cheetah 3's 0.25 s swings, 0.0008 with the sway (0.0074 and 0.0040 with the
+    softer attitude gains kp_att 200, kd_att 30; 0.05 without the sway before the QP let the
+    horizontal force give way to the moments)."""
     lean = {}
     for margin in (0.2, 0.0):
         sets = [
@@ -170,7 +171,7 @@ def test_on_split_walkway_2_the_body_sways_towards_the_board_legs_and_stays_leve
         sway_y = _series(sink, lambda r: r["ctrl"]["sway_m"][1])[t > 2]
         lean[margin] = (float(roll.mean()), float(sway_y.mean()))
     assert lean[0.2][1] > 0.01 and abs(lean[0.0][1]) < 1e-3  # it sways left, by 1-2 cm
-    assert lean[0.0][0] > 0.005 and abs(lean[0.2][0]) < 0.6 * lean[0.0][0]
+    assert lean[0.0][0] > 0.0015 and abs(lean[0.2][0]) < 0.6 * lean[0.0][0]
 
 
 def test_a_sideways_push_on_a_standing_robot_is_caught_by_a_step():
@@ -214,18 +215,19 @@ def test_a_diagonal_push_is_caught_with_the_diagonal_along_it_down():
 
 def test_the_pitch_integral_removes_the_leash_s_static_nose_down():
     """The leash pulls at a point above the CoM: a moment the body PD does not model, which it
-    meets only with a static pitch error (go1, clocked trot: 0.005 rad nose down; 0.011 with
-    the swings' pitch also unmodelled, before ``swing_reaction``). The integral of the pitch
-    error takes it out."""
+    meets only with a static pitch error (go1, clocked trot: 0.0011 rad nose down; 0.005 with
+    the softer attitude gains kp_att 200, 0.011 with the swings' pitch also unmodelled, before
+    ``swing_reaction``). The integral of the pitch error, at kp_att over 0.5 s, takes it out."""
     mean = {}
-    for ki in (0.0, 400.0):
+    ki_on = BalanceGains().kp_att / 0.5
+    for ki in (0.0, ki_on):
         sets = ["duration_s=4.5", f"controller.balance.ki_pitch={ki}"]
         summary, sink = _run("leash", sets, robot="go1")
         assert not summary.fell
         t = _series(sink, lambda r: r["t"])
         pitch = _series(sink, lambda r: r["base"]["rpy"]["pitch"])[t > 2.5]
         mean[ki] = float(pitch.mean())
-    assert mean[0.0] > 0.003 and abs(mean[400.0]) < 0.2 * mean[0.0]
+    assert mean[0.0] > 0.0008 and abs(mean[ki_on]) < 0.2 * mean[0.0]
 
 
 def test_utility_controller_walks_in_place_on_a_treadmill():
@@ -349,14 +351,15 @@ def test_a_generated_hexapod_walks_half_a_metre_a_second(tmp_path, controller):
 
 
 @pytest.mark.parametrize(
-    ("controller", "gait"), [("baseline-trot", "tripod"), ("utility", "irregular")]
+    ("controller", "gait"), [("baseline-trot", "tripod"), ("utility", "tripod")]
 )
 def test_a_generated_hexapod_walks_in_a_tripod(tmp_path, controller, gait):
     # A 3 kg hexapod (tests/robots.py) walks with the clocked tripod and with leg utility,
     # whose partners are its tripods; U stays in [0, 1] (it reached 5.98 before it was bounded).
     # Leg utility's gait was a tripod until the QP let the horizontal force give way to the
-    # moments; now one tripod lifts whole and the other in two (its hind leg L3 0.15 s ahead
-    # of L1 and R2, its sweep spent sooner): three beats, which no hexapod class fits.
+    # moments; then one tripod lifted whole and the other in two (its hind leg L3 0.15 s ahead
+    # of L1 and R2, its sweep spent sooner): three beats, which no hexapod class fits. With the
+    # stiffer attitude gains (kp_att 1000 against 200) both tripods lift whole again.
     from fistool.analysis.report import analyze
     from fistool.log.record import run_and_log
     from tests.robots import HEXAPOD, legged_urdf
