@@ -60,6 +60,16 @@ def friction_pyramid(mu: float, shape: str, mu_cone: float | None = None) -> Flo
 
 
 @numba.njit(cache=True)
+def friction_demand(fx: float, fy: float, friction_force: float) -> float:
+    """The share of what friction gives all feet (``friction_force``, N) that a horizontal
+    force ``(fx, fy)`` (N) asks, at most 1 (1 on frictionless ground): the signal on which the
+    QP's horizontal weight rises and the body PD's attitude gains fall in a push."""
+    if friction_force <= 0.0:
+        return 1.0
+    return min(math.hypot(fx, fy) / friction_force, 1.0)
+
+
+@numba.njit(cache=True)
 def _fill_problem(
     A: FloatArray,
     C: FloatArray,
@@ -114,8 +124,8 @@ def _fill_problem(
     # asked nears what friction gives all feet: a push needs that force before the attitude.
     kh = 1.0
     if horizontal_weight < 1.0:
-        demand = math.hypot(wrench[0], wrench[1]) / friction_force
-        kh = (horizontal_weight + (1.0 - horizontal_weight) * min(demand, 1.0)) / horizontal_weight
+        demand = friction_demand(wrench[0], wrench[1], friction_force)
+        kh = (horizontal_weight + (1.0 - horizontal_weight) * demand) / horizontal_weight
     m = A.shape[0]
     As = np.empty_like(A)
     b = np.empty(m)

@@ -18,7 +18,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from fistool.control.balance import GRAVITY, ForceQP
+from fistool.control.balance import GRAVITY, ForceQP, friction_demand
 from fistool.control.gait import (
     ClockedScheduler,
     GaitContext,
@@ -134,7 +134,7 @@ def _pd_wrench(
     kd_att: float,
     kp_att_pushed: float,
     kd_att_pushed: float,
-    friction_acc: float,
+    friction_force: float,
     mass: float,
     ki_pitch: float,
     pitch_int: FloatArray,
@@ -150,8 +150,8 @@ def _pd_wrench(
     (rad/s^2, world) times the centroidal inertia ``Ig`` (base frame) turned to the world,
     ``R Ig R^T`` (N m), plus (``swing_reaction``) the moments the swing legs take from the
     body (:func:`_add_swing_moments`). The attitude gains go from ``kp_att``, ``kd_att`` to
-    ``kp_att_pushed``, ``kd_att_pushed`` as the horizontal acceleration asked nears
-    ``friction_acc`` (m/s^2, what friction gives all feet). Returns the new yaw reference."""
+    ``kp_att_pushed``, ``kd_att_pushed`` as the horizontal force asked nears
+    ``friction_force`` (N, what friction gives all feet). Returns the new yaw reference."""
     vcx, vcy = v_cmd[0], v_cmd[1]
     pz = pos[2]
     vx, vy, vz = vel[0], vel[1], vel[2]
@@ -184,7 +184,7 @@ def _pd_wrench(
     # force asked nears what friction gives (as the QP's horizontal weight rises on it).
     kp, kd = kp_att, kd_att
     if kp_att_pushed != kp_att or kd_att_pushed != kd_att:
-        demand = min(math.hypot(ax, ay) / friction_acc, 1.0) if friction_acc > 0.0 else 1.0
+        demand = friction_demand(mass * ax, mass * ay, friction_force)
         kp += demand * (kp_att_pushed - kp_att)
         kd += demand * (kd_att_pushed - kd_att)
     alpha[0] = kp * e0 - kd * omega[0]
@@ -444,7 +444,7 @@ class Controller:
             g.kd_att,
             g.kp_att if g.kp_att_pushed is None else g.kp_att_pushed,
             g.kd_att if g.kd_att_pushed is None else g.kd_att_pushed,
-            self.qp.friction_force / robot.mass_kg,
+            self.qp.friction_force,
             robot.mass_kg,
             g.ki_pitch,
         )
