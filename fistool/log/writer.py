@@ -110,13 +110,16 @@ class McapSink:
         is smooth in Foxglove's 3D panel; every state field is in ``/state`` at full rate).
 
         ``compression``: zstd chunks by default (Foxglove and every MCAP reader read zstd
-        and lz4; zstd's files were 43 % the size of lz4's at the same write and read time)."""
+        and lz4), at zstd's level 1: on a go1 utility run's records 4.5 us a message and
+        16.7 MB per simulated minute, against 8.0 us and 16.3 MB at its default level 3
+        (lz4: 3.3 us, 20.0 MB). Compression is most of a message's write (2.4 us without)."""
         self.path = check_log_path(path)
         comp = {"zstd": MCAPCompression.Zstd, "lz4": MCAPCompression.Lz4, "none": None}[compression]
         self._ctx = foxglove.Context()
         # Data-section CRC too: it covers the metadata, which have no CRC of their own.
         options = MCAPWriteOptions(
             compression=comp,
+            compression_level=1 if compression == "zstd" else 0,
             profile=PROFILE,
             chunk_size=4 * 1024 * 1024,
             compression_threads=0,
