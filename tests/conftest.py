@@ -44,54 +44,6 @@ def pytest_configure(config: pytest.Config) -> None:
     config._fistool_cache_dir = tempfile.mkdtemp(prefix="fistool-test-cache-")  # type: ignore[attr-defined]
     os.environ["FISTOOL_CACHE_DIR"] = config._fistool_cache_dir  # type: ignore[attr-defined]
     os.environ[_SESSION_CACHE_ENV] = config._fistool_cache_dir  # type: ignore[attr-defined]
-    if _whole_session(config):
-        _warm_caches(config)
-
-
-def _whole_session(config: pytest.Config) -> bool:
-    """Whether this is a run of the whole suite on workers (the README's command): a run of
-    chosen tests, in one process or collecting only, needs few kernels and tables, and would
-    wait for all of them."""
-    if config.getoption("collectonly", False) or not config.getoption("numprocesses", None):
-        return False
-    given = [a for a in config.invocation_params.args if not str(a).startswith("-")]
-    return not given and not config.getoption("keyword", "")
-
-
-def _warm_caches(config: pytest.Config) -> None:
-    """Compile the kernels and build the tables once, in two processes side by side, before
-    any worker starts (``tests/_warm.py`` says why). A failure here only costs time: the tests
-    that need what it warms build it themselves, and report any error as theirs."""
-    import subprocess
-    import sys
-    import time
-
-    script = Path(__file__).with_name("_warm.py")
-    t0 = time.perf_counter()
-    procs = [
-        subprocess.Popen(
-            [sys.executable, str(script), which],
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.PIPE,
-            text=True,
-        )
-        for which in ("utility", "baseline")
-    ]
-    failed = []
-    for p in procs:
-        try:
-            _, err = p.communicate(timeout=300)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            _, err = p.communicate()
-        if p.returncode != 0:
-            failed.append((err or "").strip().splitlines()[-1:] or [f"exit {p.returncode}"])
-    rep = config.pluginmanager.get_plugin("terminalreporter")
-    msg = f"warmed kernels and tables in {time.perf_counter() - t0:.1f} s"
-    if failed:
-        msg += f" (a warm-up failed: {failed}; the tests that need it will say why)"
-    if rep is not None:
-        rep.write_line(msg)
 
 
 def pytest_unconfigure(config: pytest.Config) -> None:
