@@ -205,9 +205,17 @@ def kernel_data(
 ) -> KernelData:
     """One :class:`KernelData` of the groups (the arrays are shared, not copied)."""
     args = (*tables, *sweep, *legs, prm, state, *decisions)
-    d = KernelData(*args)
+    d = _new_kernel_data(*args)
     d.args = args
     return d
+
+
+@numba.njit(cache=True)
+def _new_kernel_data(*args: Any) -> KernelData:
+    """``KernelData(*args)``, compiled and cached: the proxy's own constructor is compiled in
+    every process (1.1 s of every utility run's start-up, measured), since numba does not cache
+    it."""
+    return KernelData(*args)
 
 
 def kernel_args(d: KernelData, kernel: Any) -> tuple[Any, ...]:
