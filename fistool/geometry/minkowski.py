@@ -13,11 +13,13 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import ConvexHull, QhullError
 
 from fistool.geometry.polygon import drop_collinear
 
 FloatArray = NDArray[np.float64]
+
+# scipy.spatial is imported where a hull is taken, not here: importing it costs 0.5 s, and every
+# simulation imports this module (through the controller) while only a table build takes hulls.
 
 
 def _start_and_edges(P: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -92,6 +94,8 @@ def mixed_area_matrix(polygons: Sequence[FloatArray], chunk: int = 256) -> Float
 
 def hull_3d(points: FloatArray) -> tuple[FloatArray, float]:
     """Vertices and volume of the convex hull of 3D points (qhull); flat sets have volume 0."""
+    from scipy.spatial import ConvexHull, QhullError
+
     P = np.asarray(points, dtype=float).reshape(-1, 3)
     if len(P) < 4:
         return P, 0.0
@@ -106,6 +110,8 @@ def _facet_measure(P: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Outward unit normals ``(T, 3)`` and areas ``(T,)`` of the boundary of conv(P), as the
     triangles of its hull (a facet split into triangles is the same measure). A flat set has two
     faces, its plane's two normals, each with the set's area; lower-dimensional sets have none."""
+    from scipy.spatial import ConvexHull, QhullError
+
     P = np.asarray(P, dtype=float).reshape(-1, 3)
     if len(P) >= 4:
         try:
@@ -216,6 +222,8 @@ def clip_halfspace_3d(vertices: FloatArray, a: FloatArray, b: float) -> FloatArr
     The clipped hull is the hull of the kept vertices and of the points where hull edges (of its
     triangulated facets) cross the plane.
     """
+    from scipy.spatial import ConvexHull, QhullError
+
     V = np.asarray(vertices, dtype=float).reshape(-1, 3)
     a = np.asarray(a, dtype=float)
     d = V @ a - b
