@@ -47,7 +47,7 @@ def warm(half: str) -> None:
     from fistool.log.record import run_and_log
 
     with tempfile.TemporaryDirectory() as tmp:  # the kernels a clocked trot runs
-        run_and_log("trot", ["duration_s=0.3"], out=Path(tmp) / "w.mcap")
+        run_and_log("trot", ["duration_s=0.8"], out=Path(tmp) / "w.mcap")
     from fistool.control.utility.touchdown import touchdown_legs
 
     sched = _utility_scheduler()  # by now the other half has built the tables: loaded
