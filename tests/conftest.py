@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
 
 import pytest
 from hypothesis import HealthCheck, settings
@@ -41,65 +40,10 @@ def pytest_configure(config: pytest.Config) -> None:
 
     if os.environ.get(_SESSION_CACHE_ENV):  # an xdist worker: its controller's cache
         os.environ["FISTOOL_CACHE_DIR"] = os.environ[_SESSION_CACHE_ENV]
-        worker = getattr(config, "workerinput", {}).get("workerid")
-        if os.environ.get(_WARM_ENV) and worker in _WARM_HALVES:
-            _warm_half(Path(os.environ[_SESSION_CACHE_ENV]), _WARM_HALVES[worker])
         return
     config._fistool_cache_dir = tempfile.mkdtemp(prefix="fistool-test-cache-")  # type: ignore[attr-defined]
     os.environ["FISTOOL_CACHE_DIR"] = config._fistool_cache_dir  # type: ignore[attr-defined]
     os.environ[_SESSION_CACHE_ENV] = config._fistool_cache_dir  # type: ignore[attr-defined]
-    if _whole_session(config):
-        os.environ[_WARM_ENV] = "1"
-
-
-#: Set by the controller of a whole-suite run on workers: its first two workers compile the
-#: kernels, half each (``tests/_warm.py``), before collecting; each then waits for the other.
-_WARM_ENV = "FISTOOL_TEST_WARM"
-_WARM_HALVES = {"gw0": "onset", "gw1": "rest"}
-
-
-def _whole_session(config: pytest.Config) -> bool:
-    """A run of the whole suite on two workers or more (the README's command): a run of chosen
-    tests, in one process or collecting only, needs few kernels and would wait for all."""
-    n = config.getoption("numprocesses", None)
-    if config.getoption("collectonly", False) or not n:
-        return False
-    if n == "auto" or n == "logical":
-        import os
-
-        n = os.cpu_count() or 1
-    given = [a for a in config.invocation_params.args if not str(a).startswith("-")]
-    return int(n) >= 2 and not given and not config.getoption("keyword", "")
-
-
-def _warm_half(cache: Path, half: str) -> None:
-    """Compile ``half`` and mark it done (with the error, if it failed: then the tests that
-    need its kernels compile them, and say what is wrong); then wait for the other half."""
-    import time
-    import traceback
-
-    t0 = time.perf_counter()
-    try:
-        from _warm import warm  # (tests/ is on sys.path, as the conftest's folder)
-
-        warm(half)
-        note = f"{half} in {time.perf_counter() - t0:.1f} s"
-    except Exception:  # only time is lost: the tests compile what is missing themselves
-        note = f"{half} failed: {traceback.format_exc().strip().splitlines()[-1]}"
-    (cache / f"warm-{half}.done").write_text(note)
-    deadline = time.time() + 180
-    while time.time() < deadline and not all(
-        (cache / f"warm-{h}.done").exists() for h in _WARM_HALVES.values()
-    ):
-        time.sleep(0.1)
-
-
-def pytest_terminal_summary(terminalreporter: Any, config: pytest.Config) -> None:
-    cache = getattr(config, "_fistool_cache_dir", None)
-    notes = sorted(Path(cache).glob("warm-*.done")) if cache else []
-    if notes:
-        said = "; ".join(p.read_text() for p in notes)
-        terminalreporter.write_line(f"kernels compiled by the first two workers: {said}")
 
 
 def pytest_unconfigure(config: pytest.Config) -> None:
