@@ -145,7 +145,8 @@ def _recovery(
         h = np.empty(K)
         for i in range(N):
             xc = xnodes[leg, i]
-            h[:] = h_stance
+            for j in range(K):  # not h[:] = h_stance: see onset._liftoffs_tick
+                h[j] = h_stance[j]
             _add_fis(H, x0t, deltat, N, tl[leg], xc, xc + sign * v * t_new, dts, d, h)
             margin[i] = h.min()
         m_best = margin.max()
