@@ -44,15 +44,14 @@ def _series(sink, f):
     return np.array([f(r) for r in sink.records])
 
 
-def test_every_shipped_scenario_runs_a_second():
-    for name, _ in list_scenarios():
-        summary, sink = _run(name, ["duration_s=1.0"])
-        assert not summary.fell, name
-        assert (
-            len(sink.records) == 500
-            and sink.summary is not None
-            and sink.mjcf.startswith("<mujoco")
-        )
+# One test per scenario (not one looping over all): xdist spreads them over its workers, where
+# the one test took 12-17 s on one worker, often the session's last.
+@pytest.mark.parametrize("name", [name for name, _ in list_scenarios()])
+def test_every_shipped_scenario_runs_a_second(name):
+    summary, sink = _run(name, ["duration_s=1.0"])
+    assert not summary.fell, name
+    assert len(sink.records) == 500 and sink.summary is not None
+    assert sink.mjcf.startswith("<mujoco")
 
 
 def test_stand_holds_still():
