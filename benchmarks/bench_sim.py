@@ -104,8 +104,9 @@ def closed_loop(seconds: float, controller: str) -> tuple[float, dict[str, float
 
 #: Raw and closed-loop runs alternate in this many rounds, each of SECONDS / ROUNDS: a shared
 #: machine's speed drifts by tens of per cent within a minute, and a ratio of two runs far
-#: apart in time measures the drift as much as the code.
-ROUNDS = 3
+#: apart in time measures the drift as much as the code. Six rounds: with three, one slow
+#: round moved the median ratio by a quarter (rounds 17.8, 18.4 and 30.2 % in one sitting).
+ROUNDS = 6
 
 
 def main() -> None:
@@ -131,7 +132,8 @@ def main() -> None:
         )
         print(
             f"ratio:        {statistics.median(ratios) * 100:6.1f} % of raw mj_step throughput "
-            f"(rounds: {', '.join(f'{r * 100:.1f}' for r in ratios)} %)"
+            f"(median of the rounds: {', '.join(f'{r * 100:.1f}' for r in ratios)} %; "
+            f"fastest loop over fastest raw: {max(loops) / max(raws) * 100:.1f} %)"
         )
         print(f"where the loop's time goes (a second run, timed: {timed:.1f} sim-s/s):")
         top = sorted(shares.items(), key=lambda kv: -kv[1] if not kv[0].startswith(" ") else 0)
