@@ -110,9 +110,10 @@ class McapSink:
         is smooth in Foxglove's 3D panel; every state field is in ``/state`` at full rate).
 
         ``compression``: zstd chunks by default (Foxglove and every MCAP reader read zstd
-        and lz4), at zstd's level 1: on a go1 utility run's records 4.5 us a message and
-        16.7 MB per simulated minute, against 8.0 us and 16.3 MB at its default level 3
-        (lz4: 3.3 us, 20.0 MB). Compression is most of a message's write (2.4 us without)."""
+        and lz4), at zstd's level 1: on a go1 utility run's records 4.5 us a message against
+        8.0 us at its default level 3 (lz4: 3.3 us; uncompressed: 2.4 us), for logs 9-12 %
+        larger (``bench_sim.py 60``: 15.4 and 12.2 MB per simulated minute for the clocked
+        trot and leg utility, against 14.1 and 10.9 at level 3)."""
         self.path = check_log_path(path)
         comp = {"zstd": MCAPCompression.Zstd, "lz4": MCAPCompression.Lz4, "none": None}[compression]
         self._ctx = foxglove.Context()
