@@ -54,15 +54,19 @@ def closed_loop(seconds: float, controller: str) -> tuple[float, dict[str, float
     import fistool.sim.runner as runner
     from fistool.control.balance import ForceQP
     from fistool.control.controller import Controller
+    from fistool.control.gait import ClockedScheduler
     from fistool.control.kinematics import Kinematics
+    from fistool.control.utility import UtilityScheduler
     from fistool.log.record import run_and_log
     from fistool.log.writer import McapSink
     from fistool.sim.record import TickRecorder
 
     acc: collections.Counter[str] = collections.Counter()
+    patched: list[tuple[object, str, object]] = []
 
     def timed(obj: object, name: str, label: str) -> None:
         f = getattr(obj, name)
+        patched.append((obj, name, f))
 
         def w(*a, **k):  # noqa: ANN002, ANN003, ANN202
             t = time.perf_counter()
@@ -75,6 +79,9 @@ def closed_loop(seconds: float, controller: str) -> tuple[float, dict[str, float
     timed(Controller, "step", "controller (total)")
     timed(Kinematics, "update", "  kinematics (Pinocchio)")
     timed(ForceQP, "solve", "  balance QP (DAQP + setup)")
+    for sched in (ClockedScheduler, UtilityScheduler):
+        timed(sched, "liftoffs", "  gait: lift-off decisions")
+        timed(sched, "touchdown_targets", "  gait: touchdown targets")
     timed(runner.ScenarioRun, "contacts", "contacts and forces")
     timed(runner.ScenarioRun, "state", "state for the controller")
     timed(TickRecorder, "record", "log record")
@@ -88,13 +95,18 @@ def closed_loop(seconds: float, controller: str) -> tuple[float, dict[str, float
         acc["mj_step"] += time.perf_counter() - t
 
     runner.mujoco.mj_step = mj_step  # type: ignore[attr-defined]
-    with tempfile.TemporaryDirectory() as tmp:
-        kind = "baseline-trot" if controller == "baseline" else "utility"
-        r = run_and_log(
-            "trot", [f"duration_s={seconds}"], controller=kind, out=Path(tmp) / "b.mcap"
-        )
-        size = (Path(tmp) / "b.mcap").stat().st_size
-    runner.mujoco.mj_step = step  # type: ignore[attr-defined]
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            kind = "baseline-trot" if controller == "baseline" else "utility"
+            r = run_and_log(
+                "trot", [f"duration_s={seconds}"], controller=kind, out=Path(tmp) / "b.mcap"
+            )
+            size = (Path(tmp) / "b.mcap").stat().st_size
+    finally:
+        # Unpatched again: the next controller's untimed rounds ran with these timers in.
+        runner.mujoco.mj_step = step  # type: ignore[attr-defined]
+        for obj, name, f in reversed(patched):
+            setattr(obj, name, f)
     wall = r.summary.wall_s
     shares = {k: v / wall for k, v in acc.items()}
     top = sum(v for k, v in acc.items() if not k.startswith(" "))
