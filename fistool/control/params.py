@@ -190,7 +190,9 @@ class UtilityParams:
             (:meth:`~fistool.control.utility.scheduler.UtilityScheduler._fit_swings`). A
             trot's support has just landed and keeps the whole swing; one that has stood does
             not (go1 standing on a treadmill that starts at 0.6 m/s: |roll| at most 0.054 rad
-            with whole swings, 0.025 with this rule).
+            with whole swings, 0.025 with this rule). A leg whose whole workspace is shorter
+            than a swing (an injured one's) ends the swings before it reaches its limit, however
+            fresh the support.
         recovery: place feet by the push-recovery rule (else nominal touchdown only).
         recovery_margin_frac: required distance of the recovery impulse inside the FIS, as a
             fraction of the weight impulse ``m g T_h``.

@@ -25,6 +25,7 @@ from fistool.errors import ParameterError
 from fistool.fis import FISParams, FISQuery, precompute
 from fistool.fis.sets import BACKWARD, FORWARD
 from fistool.robot import load_robot
+from fistool.robot.model import restrict_leg_motion
 
 # The layers on the 2D tables (areas): they do not depend on the measure, and the default
 # model's 3D tables take seconds to build.
@@ -613,6 +614,34 @@ def test_a_swing_from_a_support_that_has_just_landed_is_whole(go1):
     assert sorted(out) == [0, 3]
     assert not s._caught.any()
     assert s.swing_scale.tolist() == [1.0] * 4
+
+
+def _ctx_at(robot, x, since, t):
+    return _ctx(robot, x, v=(0.4, 0.0), t=1.0 + t, since=since)
+
+
+def test_a_swing_ends_before_an_injured_support_leg_runs_out_of_workspace(go1):
+    # Fig. 8's injured leg: go1's RH restricted to +-0.2 rad sweeps -0.056..0.048 m, its layer-4
+    # limit 0.008 m inside that. RF and LH are spent and lift while RH has just landed at 0.032 m
+    # and LF stands mid-stance, at 0.4 m/s: RH reaches its limit in (0.032 + 0.048) / 0.4 =
+    # 0.2 s, and layer 4 would then plant RF and LH wherever they are (go1 landed them behind
+    # its hips, the CoM ahead of the diagonal left, and pitched 4x the clocked trot). The swing
+    # lasts 0.2 s of its 0.25 s, though RH's support is fresh. The healthy robot swings whole.
+    healthy, _ = go1
+    injured = restrict_leg_motion(healthy, "RH", 0.2)
+    tables_i = precompute(injured, FISParams(n_nodes=30, hip_height_m=injured.hip_height_m))
+    l = tables_i.leg_index("RH")
+    lim = float(tables_i.x[l, 0]) + 0.08 * float(tables_i.x[l, -1] - tables_i.x[l, 0])
+    x = np.array([0.0, -0.2, -0.2, lim + 0.08])
+    since = [0.0, 0.4, 0.4, 0.98]
+    for robot, tables, expect in ((injured, tables_i, 0.8), (healthy, go1[1], 1.0)):
+        s = UtilityScheduler(robot, tables, Params2(attitude_gain=0.0), 0.25)
+        s._since[:] = since
+        s.td_x[:] = s.td_nominal[FORWARD][1]
+        ctx_fn = functools.partial(_ctx_at, robot, x, since)
+        out = _settle(s, ctx_fn, n=50)[0]
+        assert sorted(out) == [1, 2]
+        assert s.swing_scale.tolist() == pytest.approx([1.0, expect, expect, 1.0], abs=0.01)
 
 
 def test_a_swing_from_a_support_at_rest_is_whole(go1):

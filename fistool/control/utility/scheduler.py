@@ -277,7 +277,16 @@ class UtilityScheduler:
         first pair when the standing feet had been dragged 0.045 m behind the hips, and in a
         whole swing (0.18 s) they were dragged to 0.157 m behind, the CoM far ahead of the
         diagonal left: the body rolled 0.054 rad, 0.025 rad with this rule (the clocked trot,
-        whose support had just landed, 0.008 rad)."""
+        whose support had just landed, 0.008 rad).
+
+        A support leg whose whole workspace is shorter than a swing (an injured leg's) binds
+        even a fresh support: the swings end before it reaches its workspace limit, where
+        layer 4 would plant them wherever they are. go1 with Fig. 8's injured RH (+-0.2 rad,
+        0.10 m of sweep) lifted RF and LH as RH landed; 0.09-0.12 s later RH reached its limit
+        and they were planted 0.02-0.04 m behind their hips instead of 0.04 m ahead; in the
+        diagonal support they left the CoM was 0.026 m ahead of the feet's line (mean) and the
+        body pitched nose-down: |pitch| p95 0.0171 rad, 4x the clocked trot's. With the
+        swings ended in time (0.128 s) they land at their targets: 0.0085 rad."""
         p, legs, kin = self.p, ctx.legs, ctx.kin
         st = self._st[0]
         d = int(st["direction"])
@@ -289,12 +298,27 @@ class UtilityScheduler:
         # The support left: stance legs that neither lift now nor are partners of a leg that
         # does (they lift with it within the tick or two: a trot's diagonal).
         partner = self.partners
-        t_left = math.inf
+        t_left = math.inf  # until a leg of the support reaches its U_bar foot x
+        t_ws = math.inf  # until one reaches its workspace limit (layer 4 would plant the swings)
+        fresh = False
+        # The workspace's clock runs at the body's filtered speed over its feet along the sweep
+        # (a foot that has just landed still moves with its swing), for feet still finding the
+        # ground too; feet at rest under their hips never reach it.
+        v_ws = sign * float(st["v_rel"])
         for k, leg in enumerate(legs):
-            if leg.mode != STANCE or not leg.landed or any(partner[j, k] for j in lifting):
+            if leg.mode != STANCE or k in lifting or any(partner[j, k] for j in lifting):
+                continue
+            if v_ws > p.min_speed_mps:
+                lim = (
+                    self.x_min[k] + self.margin_x[k]
+                    if sign > 0
+                    else self.x_max[k] - self.margin_x[k]
+                )
+                t_ws = min(t_ws, max(sign * (x[k] - lim), 0.0) / v_ws)
+            if not leg.landed:
                 continue
             if ctx.state.t_s - leg.since_s < FRESH_SUPPORT_SWINGS * self.swing_time_s:
-                return  # a support that has just landed carries a whole swing
+                fresh = True  # a support that has just landed carries a whole swing
             v = sign * (c * (bx - fv[k][0]) + sn * (by - fv[k][1]))
             if v <= p.min_speed_mps:
                 continue
@@ -302,6 +326,11 @@ class UtilityScheduler:
                 self._area, self._xnodes_u, self._lo_cache, self.td_x, p.utility_threshold, k, d
             )
             t_left = min(t_left, max(sign * (x[k] - x_lo), 0.0) / v)
+        if fresh:
+            t_left = math.inf
+        # A whole workspace shorter than a swing (an injured leg's) binds even a fresh support:
+        # layer 4 would plant the swinging feet where they are when it reaches its limit.
+        t_left = min(t_left, t_ws)
         frac = min(1.0, max(p.capture_swing_frac, t_left / self.swing_time_s))
         for k in lifting:
             self.swing_scale[k] = min(float(self.swing_scale[k]), frac)
