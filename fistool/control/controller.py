@@ -412,6 +412,10 @@ class Controller:
         frac = self.p.balance.support_margin_frac
         self.support_margin_m = None if frac is None else frac * robot.stance_half_width_m
         self.sway = np.zeros(2)
+        # A scheduler whose next support never has three feet never sways (a trot): its
+        # next_support, 4 % of a clocked-trot tick, is not asked for.
+        largest = getattr(self.scheduler, "largest_next_support", None)
+        self._sways = self.support_margin_m is not None and (largest is None or largest >= 3)
         self._pitch_int = np.zeros(1)  # integral of the pitch error, rad s
         self.Ig = self._centroidal_inertia()
         self.surface_vel = np.zeros(3)
@@ -425,7 +429,6 @@ class Controller:
         self._forces = np.zeros((n_legs, 3))
         self._t = 0.0
         self._swing_scale: FloatArray | None = getattr(self.scheduler, "swing_scale", None)
-        self._swing_times = np.zeros(n_legs)  # each leg's swing time this tick, s
         self._no_swing_forces = np.zeros((n_legs, 3))
         self._ones = np.ones(n_legs)  # the swing scale without a scheduler's own
         self._ending = np.zeros(n_legs, dtype=bool)  # legs whose mode changes this tick
@@ -555,7 +558,7 @@ class Controller:
                     arrays.put(k, st)
 
         stance_mask = tuple(arrays.stance.tolist())
-        if self.support_margin_m is not None:
+        if self._sways:
             self._update_sway(ctx)
         F_swing = self._swing_forces(ctx, T)
         swing = arrays.swing  # no mode changes from here on this tick
@@ -602,10 +605,8 @@ class Controller:
                 if st.mode != STANCE and not st.plant:
                     st.target[:] = self.scheduler.touchdown_target(ctx, k)
         scale = self._swing_scale if self._swing_scale is not None else self._ones
-        times = self._swing_times
-        np.multiply(scale, T, out=times)
         swing_forces(
-            swing, arrays.liftoff_pos, arrays.target, arrays.since_s, ctx.state.t_s, times,
+            swing, arrays.liftoff_pos, arrays.target, arrays.since_s, ctx.state.t_s, T, scale,
             self.step_height, self.kp_swing, self.kd_swing, kin.foot_pos, kin.foot_vel, out,
         )  # fmt: skip
         return out

@@ -161,7 +161,9 @@ class GaitScheduler(Protocol):
     def next_support(self, ctx: GaitContext) -> NDArray[np.bool_] | None:
         """``(n,)`` the legs that will be down when the next lift-off happens (after
         :meth:`liftoffs` this tick): every leg but those that lift then, legs in swing now
-        counted as landed; None if no lift-off is expected."""
+        counted as landed; None if no lift-off is expected. A scheduler may also have
+        ``largest_next_support`` (int): the most legs this can ever hold (the controller
+        never sways ahead of a lift that leaves two feet or fewer, so a trot skips it)."""
         ...
 
     @staticmethod
@@ -348,6 +350,26 @@ class ClockedScheduler:
         self._foot_offset_y: FloatArray | None = None  # per leg, from the robot (first use)
         self._supports: dict[tuple[bool, ...], NDArray[np.bool_]] = {}
         self.phase = 0.0
+
+    @property
+    def largest_next_support(self) -> int:
+        """The most legs a :meth:`next_support` can hold: all but the fewest legs the clock
+        lifts together (a quadruped's trot: 2, so it never sways; a walk: 3)."""
+        phases = sorted(off % 1.0 for off in self.offsets)
+        n = len(phases)
+        # Groups of lift-off phases within next_support's thousandth of a period, the circle
+        # closed (a phase just below 1 lifts with one at 0).
+        sizes, size = [], 1
+        for a, b in zip(phases, phases[1:], strict=False):
+            if b - a <= 1e-3:
+                size += 1
+            else:
+                sizes.append(size)
+                size = 1
+        sizes.append(size)
+        if len(sizes) > 1 and phases[0] + 1.0 - phases[-1] <= 1e-3:
+            sizes[0] += sizes.pop()
+        return n - min(sizes)
 
     def liftoffs(self, ctx: GaitContext) -> list[int]:
         t = ctx.state.t_s - self.start_s

@@ -83,7 +83,8 @@ def swing_forces(
     target: FloatArray,
     since_s: FloatArray,
     t: float,
-    swing_time_s: FloatArray,
+    swing_time_s: float,
+    swing_scale: FloatArray,
     height_m: float,
     kp: float,
     kd: FloatArray,
@@ -93,12 +94,13 @@ def swing_forces(
 ) -> None:
     """:func:`swing_force` of every swinging leg ``k`` into ``out[k]`` (zero on the others),
     all ``(n_legs, 3)`` in leg order: its swing from ``liftoff_pos[k]`` to ``target[k]``,
-    begun at ``since_s[k]``, lasting ``swing_time_s[k]``, with gains ``kp`` and ``kd[k]``."""
+    begun at ``since_s[k]``, lasting ``swing_time_s * swing_scale[k]`` (s), with gains ``kp``
+    and ``kd[k]``."""
     for k in range(swing.shape[0]):
         if not swing[k]:
             out[k, 0] = out[k, 1] = out[k, 2] = 0.0
             continue
-        Tk = swing_time_s[k]
+        Tk = swing_time_s * swing_scale[k]
         f = swing_force(
             liftoff_pos[k], target[k], (t - since_s[k]) / Tk, height_m, Tk, kp, kd[k],
             foot_pos[k], foot_vel[k],
