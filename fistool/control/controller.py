@@ -108,6 +108,14 @@ def _add_swing_moments(
             wrench[5] += rx * fy - ry * fx
 
 
+#: What :func:`_pd_wrench`'s ``gains`` hold, in order (``lateral``: 1 if fore-aft and lateral
+#: gains differ, else 0).
+WRENCH_GAINS = (
+    "kp_xy", "kd_xy", "lateral", "kp_lat", "kd_lat", "kp_h", "kd_h", "kp_att", "kd_att",
+    "kp_att_pushed", "kd_att_pushed", "friction_force", "mass", "ki_pitch",
+)  # fmt: skip
+
+
 @numba.njit(cache=True)
 def _pd_wrench(
     ex: float,
@@ -123,20 +131,7 @@ def _pd_wrench(
     stance: NDArray[np.bool_],
     dt: float,
     base_height: float,
-    kp_xy: float,
-    kd_xy: float,
-    lateral: bool,
-    kp_lat: float,
-    kd_lat: float,
-    kp_h: float,
-    kd_h: float,
-    kp_att: float,
-    kd_att: float,
-    kp_att_pushed: float,
-    kd_att_pushed: float,
-    friction_force: float,
-    mass: float,
-    ki_pitch: float,
+    gains: FloatArray,
     pitch_int: FloatArray,
     Ig: FloatArray,
     wrench: FloatArray,
@@ -151,7 +146,13 @@ def _pd_wrench(
     ``R Ig R^T`` (N m), plus (``swing_reaction``) the moments the swing legs take from the
     body (:func:`_add_swing_moments`). The attitude gains go from ``kp_att``, ``kd_att`` to
     ``kp_att_pushed``, ``kd_att_pushed`` as the horizontal force asked nears
-    ``friction_force`` (N, what friction gives all feet). Returns the new yaw reference."""
+    ``friction_force`` (N, what friction gives all feet). ``gains``: ``(14,)`` in the order
+    of :data:`WRENCH_GAINS` (one array: fourteen scalars cost more to pass than to use).
+    Returns the new yaw reference."""
+    kp_xy, kd_xy, lateral, kp_lat, kd_lat = gains[0], gains[1], gains[2] != 0.0, gains[3], gains[4]
+    kp_h, kd_h, kp_att, kd_att = gains[5], gains[6], gains[7], gains[8]
+    kp_att_pushed, kd_att_pushed, friction_force = gains[9], gains[10], gains[11]
+    mass, ki_pitch = gains[12], gains[13]
     vcx, vcy = v_cmd[0], v_cmd[1]
     pz = pos[2]
     vx, vy, vz = vel[0], vel[1], vel[2]
@@ -430,26 +431,29 @@ class Controller:
         self._t = 0.0
         self._swing_scale: FloatArray | None = getattr(self.scheduler, "swing_scale", None)
         self._no_swing_forces = np.zeros((n_legs, 3))
+        self._F_swing = np.zeros((n_legs, 3))  # the swing feet's forces, this tick's
         self._ones = np.ones(n_legs)  # the swing scale without a scheduler's own
         self._ending = np.zeros(n_legs, dtype=bool)  # legs whose mode changes this tick
         self._touchdown_targets = getattr(self.scheduler, "touchdown_targets", None)
         g = self.p.balance
-        # The body wrench's gains in _pd_wrench's order (fore-aft and lateral apart or not).
-        self._wrench_gains = (
-            g.kp_xy,
-            g.kd_xy,
-            g.kp_lateral is not None or g.kd_lateral is not None,
-            g.kp_xy if g.kp_lateral is None else g.kp_lateral,
-            g.kd_xy if g.kd_lateral is None else g.kd_lateral,
-            g.kp_height,
-            g.kd_height,
-            g.kp_att,
-            g.kd_att,
-            g.kp_att if g.kp_att_pushed is None else g.kp_att_pushed,
-            g.kd_att if g.kd_att_pushed is None else g.kd_att_pushed,
-            self.qp.friction_force,
-            robot.mass_kg,
-            g.ki_pitch,
+        # The body wrench's gains in _pd_wrench's order (WRENCH_GAINS).
+        self._wrench_gains = np.array(
+            [
+                g.kp_xy,
+                g.kd_xy,
+                float(g.kp_lateral is not None or g.kd_lateral is not None),
+                g.kp_xy if g.kp_lateral is None else g.kp_lateral,
+                g.kd_xy if g.kd_lateral is None else g.kd_lateral,
+                g.kp_height,
+                g.kd_height,
+                g.kp_att,
+                g.kd_att,
+                g.kp_att if g.kp_att_pushed is None else g.kp_att_pushed,
+                g.kd_att if g.kd_att_pushed is None else g.kd_att_pushed,
+                self.qp.friction_force,
+                robot.mass_kg,
+                g.ki_pitch,
+            ]
         )
         self._max_xy_error_m = g.max_xy_error_m
         self._v_cmd = np.zeros(3)  # the command in the world, this tick
@@ -594,8 +598,9 @@ class Controller:
         kin = self.kin
         arrays = self._arrays
         swing = arrays.swing
-        out = np.zeros((len(self.legs), 3))
+        out = self._F_swing  # the tick's own: no one keeps it past the tick
         if True not in swing.tolist():  # (a sixth of swing.any()'s cost)
+            out.fill(0.0)
             return out
         batch = self._touchdown_targets
         if batch is not None:
@@ -672,7 +677,7 @@ class Controller:
         self._ref_yaw = _pd_wrench(
             ex, ey, self._ref_yaw, s.base_pos, s.base_lin_vel, s.base_ang_vel, v_cmd,
             cmd.yaw_rate_rps, kin.R, kin.foot_pos, self._arrays.stance, dt, self.base_height,
-            *self._wrench_gains, self._pitch_int, self.Ig, wrench,
+            self._wrench_gains, self._pitch_int, self.Ig, wrench,
             # What the swing legs take from the body, the stance feet must give as well: a leg
             # driven by force F at its foot takes the moment (foot - CoM) x F, mostly its hip
             # torque's reaction, a pitch. Without it the body met each swing's pitch only once
