@@ -436,25 +436,24 @@ class Controller:
         self._ending = np.zeros(n_legs, dtype=bool)  # legs whose mode changes this tick
         self._touchdown_targets = getattr(self.scheduler, "touchdown_targets", None)
         g = self.p.balance
-        # The body wrench's gains in _pd_wrench's order (WRENCH_GAINS).
-        self._wrench_gains = np.array(
-            [
-                g.kp_xy,
-                g.kd_xy,
-                float(g.kp_lateral is not None or g.kd_lateral is not None),
-                g.kp_xy if g.kp_lateral is None else g.kp_lateral,
-                g.kd_xy if g.kd_lateral is None else g.kd_lateral,
-                g.kp_height,
-                g.kd_height,
-                g.kp_att,
-                g.kd_att,
-                g.kp_att if g.kp_att_pushed is None else g.kp_att_pushed,
-                g.kd_att if g.kd_att_pushed is None else g.kd_att_pushed,
-                self.qp.friction_force,
-                robot.mass_kg,
-                g.ki_pitch,
-            ]
-        )
+        # The body wrench's gains, in _pd_wrench's order (WRENCH_GAINS).
+        gains = {
+            "kp_xy": g.kp_xy,
+            "kd_xy": g.kd_xy,
+            "lateral": float(g.kp_lateral is not None or g.kd_lateral is not None),
+            "kp_lat": g.kp_xy if g.kp_lateral is None else g.kp_lateral,
+            "kd_lat": g.kd_xy if g.kd_lateral is None else g.kd_lateral,
+            "kp_h": g.kp_height,
+            "kd_h": g.kd_height,
+            "kp_att": g.kp_att,
+            "kd_att": g.kd_att,
+            "kp_att_pushed": g.kp_att if g.kp_att_pushed is None else g.kp_att_pushed,
+            "kd_att_pushed": g.kd_att if g.kd_att_pushed is None else g.kd_att_pushed,
+            "friction_force": self.qp.friction_force,
+            "mass": robot.mass_kg,
+            "ki_pitch": g.ki_pitch,
+        }
+        self._wrench_gains = np.array([gains[k] for k in WRENCH_GAINS])
         self._max_xy_error_m = g.max_xy_error_m
         self._v_cmd = np.zeros(3)  # the command in the world, this tick
         # What the scheduler sees, one object whose state and command step() renews each tick.
