@@ -414,7 +414,8 @@ class Controller:
         self.support_margin_m = None if frac is None else frac * robot.stance_half_width_m
         self.sway = np.zeros(2)
         # A scheduler whose next support never has three feet never sways (a trot): its
-        # next_support, 4 % of a clocked-trot tick, is not asked for.
+        # next_support is not asked for (with the swing-time change of the same commit, a
+        # clocked-trot tick went from 182 to 164 us).
         largest = getattr(self.scheduler, "largest_next_support", None)
         self._sways = self.support_margin_m is not None and (largest is None or largest >= 3)
         self._pitch_int = np.zeros(1)  # integral of the pitch error, rad s
