@@ -22,6 +22,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from fistool.control.daqp_c import direct_solver
 from fistool.control.params import FRICTION_PYRAMIDS, BalanceGains
 from fistool.errors import ParameterError
 
@@ -224,6 +225,7 @@ class ForceQP:
         self._hi = np.zeros(n + self.n_cone + nj + n_null)
         self._inv_span = 1.0 / self.tau_span
         self.keep_problems = False  # benchmarks/bench_qp.py records every problem
+        self._direct = direct_solver(self._H, self._g, self.C, self._hi, self._lo, self._sense)
         self._bounds: dict[tuple[bool, ...], Any] = {}
         self.last_iterations = 0
         self.solved = True
@@ -298,8 +300,12 @@ class ForceQP:
         lo, hi = self._lo, self._hi
         if self.keep_problems:
             self.last_problem = (H.copy(), g.copy(), C.copy(), lo.copy(), hi.copy())
-        x, _, exitflag, info = daqp.solve(H, g, C, hi, lo, self._sense)
-        self.last_iterations = int(info["iterations"])
+        if self._direct is not None:
+            exitflag, self.last_iterations = self._direct.solve()
+            x = self._direct.x
+        else:
+            x, _, exitflag, info = daqp.solve(H, g, C, hi, lo, self._sense)
+            self.last_iterations = int(info["iterations"])
         self.solved = exitflag > 0
         if not self.solved:
             self.failures += 1
