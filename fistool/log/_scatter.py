@@ -32,3 +32,17 @@ def scatter_values(
         buf[o + 1] = raw[r + 1]
         buf[o + 2] = raw[r + 2]
         buf[o + 3] = raw[r + 3]
+
+
+@numba.njit(cache=True)
+def scatter_rows(
+    values: NDArray[np.float64],
+    is_int: NDArray[np.bool_],
+    starts: NDArray[np.intp],
+    scratch: NDArray[np.float32],
+    block: NDArray[np.uint8],
+) -> None:
+    """:func:`scatter_values` of each row of ``values`` ``(N, size)`` into the same row of
+    ``block`` ``(N, length)``, in one call."""
+    for k in range(values.shape[0]):
+        scatter_values(values[k], is_int, starts, scratch, block[k])

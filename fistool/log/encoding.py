@@ -103,16 +103,16 @@ class TickEncoder:
         starts = [o for f in layout.fields for o in slots[f.name]]  # layout (column) order
         self.value_bytes = (np.array(starts)[:, None] + np.arange(4)).ravel()
         self.ints = layout.int_columns
-        self._buf = self.template.copy()
         self._vals = np.zeros(layout.size, dtype="<f4")
         self._starts = np.array(starts, dtype=np.intp)  # each value's first byte
         self._is_int = np.zeros(layout.size, dtype=bool)
         self._is_int[self.ints] = True
         # Compiled, and imported here: the reader decodes with numpy alone, and importing
         # numba would add half a second to every `fistool analyze`.
-        from fistool.log._scatter import scatter_values
+        from fistool.log._scatter import scatter_rows
 
-        self._scatter = scatter_values
+        self._scatter_rows = scatter_rows
+        self._block = np.zeros((0, self.length), dtype=np.uint8)
 
     @property
     def length(self) -> int:
@@ -120,8 +120,17 @@ class TickEncoder:
         return len(self.template)
 
     def encode(self, values: NDArray[np.float64]) -> bytes:
-        self._scatter(values, self._is_int, self._starts, self._vals, self._buf)
-        return self._buf.tobytes()
+        """One record's message."""
+        return self.encode_rows(values[None])[0].tobytes()
+
+    def encode_rows(self, rows: NDArray[np.float64]) -> NDArray[np.uint8]:
+        """``(N, length)`` messages of ``(N, size)`` records (rows valid until the next call)."""
+        n = rows.shape[0]
+        if self._block.shape[0] < n:
+            self._block = np.tile(self.template, (n, 1))
+        block = self._block[:n]
+        self._scatter_rows(rows, self._is_int, self._starts, self._vals, block)
+        return block
 
 
 def decode_payloads(layout: RecordLayout, payloads: list[bytes]) -> NDArray[np.float64]:

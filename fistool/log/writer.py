@@ -3,9 +3,11 @@
 ``/state`` is protobuf with a schema generated from the run's record layout
 (:mod:`fistool.log.encoding`; the layout itself, with units and meanings, rides in the channel's
 metadata); ``/tf`` is JSON ``foxglove.FrameTransform``. Both are read by Foxglove and by any
-MCAP library without fistool. log_time = publish_time = simulated time. The file is flushed
-every simulated second (the runner calls :meth:`McapSink.flush`), so a killed run loses at most
-that; a finished run ends with a ``summary`` metadata record and MCAP's footer.
+MCAP library without fistool. log_time = publish_time = simulated time. Ticks are encoded and
+handed to the SDK in batches of :data:`BATCH_TICKS` (in tick order, each tick's ``/state`` then
+its ``/tf``), and every batch is written by :meth:`McapSink.flush`, which the runner calls every
+simulated second, so a killed run loses at most that; a finished or interrupted run writes all
+it buffered and ends with a ``summary`` metadata record and MCAP's footer.
 
 Written with Foxglove's own SDK (``foxglove-sdk``, its MCAP writer in Rust): 2.2 us a message
 against 11.6 us for the ``mcap`` package's Python writer (measured, 1.6 kB messages), the
@@ -26,6 +28,7 @@ from pathlib import Path
 from typing import Any
 
 import foxglove
+import numpy as np
 import orjson
 from foxglove.mcap import MCAPCompression, MCAPWriteOptions
 from numpy.typing import NDArray
@@ -100,6 +103,12 @@ def _meta_strings(meta: dict[str, Any]) -> dict[str, str]:
     return {k: v if isinstance(v, str) else json.dumps(v, default=str) for k, v in meta.items()}
 
 
+#: Ticks buffered before they are encoded and written together. The SDK's write of one
+#: uncompressed message takes 1.5 us in a tight loop and 5.7 us between controller ticks (whose
+#: work evicts its code and data from the caches); a batch also encodes in one compiled call.
+BATCH_TICKS = 50
+
+
 class McapSink:
     """Writes a run to ``path`` as MCAP. Open it before the run: a bad path fails early."""
 
@@ -165,6 +174,10 @@ class McapSink:
             metadata={LAYOUT_KEY: json.dumps(layout.to_json())},
         )
         self._enc = TickEncoder(layout)
+        self._rows = np.zeros((BATCH_TICKS, layout.size))
+        self._ns = np.zeros(BATCH_TICKS, dtype=np.int64)
+        self._n = 0
+        self._tf: list[tuple[int, int, bytes]] = []
         # The SDK's channel under its Python wrapper, whose type checks cost 3 us a message
         # (the wrapper's own log where a future SDK has no `base`).
         base = getattr(self._state_ch, "base", None)
@@ -182,11 +195,15 @@ class McapSink:
         self._w.flush()
 
     def tick(self, t_s: float, record: NDArray[Any]) -> None:
-        enc, state_ch = self._enc, self._state_ch
-        assert enc is not None and state_ch is not None and self._tf_ch is not None
+        """Buffers a tick (``record`` is copied); a full batch is written first."""
+        n = self._n
+        if n == len(self._ns):
+            self._drain()
+            n = 0
+        self._rows[n] = record
         ns = int(round(t_s * 1e9))
-        self._log_state(enc.encode(record), ns, None)
-        self.messages += 1
+        self._ns[n] = ns
+        self._n = n + 1
         if ns < self._next_tf_ns:
             return
         self._next_tf_ns += self._tf_period_ns
@@ -199,8 +216,27 @@ class McapSink:
             "translation": {"x": x, "y": y, "z": z},
             "rotation": {"x": qx, "y": qy, "z": qz, "w": qw},
         }
-        self._tf_ch.log(orjson.dumps(tf), log_time=ns)
-        self.messages += 1
+        self._tf.append((n, ns, orjson.dumps(tf)))
+
+    def _drain(self) -> None:
+        """Write the buffered ticks, each tick's state then its transform, in tick order."""
+        n = self._n
+        if not n:
+            return
+        self._n = 0
+        enc = self._enc
+        assert enc is not None and self._tf_ch is not None
+        buf = enc.encode_rows(self._rows[:n])
+        log_state, ns = self._log_state, self._ns[:n].tolist()
+        tf, self._tf = self._tf, []
+        tf_log = self._tf_ch.log
+        j = 0
+        for i in range(n):
+            log_state(buf[i].tobytes(), ns[i], None)
+            if j < len(tf) and tf[j][0] == i:
+                tf_log(tf[j][2], log_time=tf[j][1])
+                j += 1
+        self.messages += n + len(tf)
 
     def _log_wrapped(self, data: bytes, log_time: int, sink_id: int | None) -> None:
         assert self._state_ch is not None
@@ -210,6 +246,8 @@ class McapSink:
         """Write what is buffered. Raises ``OSError`` if the file could not be written (a
         full disk: the SDK reports it here, at the first flush after it)."""
         try:
+            if self._enc is not None:
+                self._drain()
             self._w.flush()
         except RuntimeError as err:
             raise _FAILURES.as_oserror(err) from err
@@ -236,4 +274,6 @@ class McapSink:
         if not self._finished:
             self._finished = True
             with contextlib.suppress(Exception):  # e.g. a full disk: what is written stays
+                if self._enc is not None:
+                    self._drain()
                 self._close()

@@ -76,6 +76,43 @@ def test_aborted_sink_leaves_a_readable_file(tmp_path):
     assert log.values("/state")[:, 2].tolist() == list(range(10))
 
 
+def test_a_flush_writes_every_buffered_tick_and_a_file_keeps_tick_order(tmp_path):
+    # Ticks reach the SDK in batches: what a flush has written is on disk (a run killed then
+    # keeps it), abort() writes the rest, and in the file each tick's /state precedes its /tf.
+    import shutil
+
+    from mcap.reader import make_reader
+
+    from fistool.log.writer import BATCH_TICKS
+
+    p = tmp_path / "b.mcap"
+    sink = McapSink(p, tf_period_s=0.01)  # a /tf every fifth tick
+    layout = RecordLayout((*vector("base.pos", "m", "p"), *vector("base.quat", "1", "q", "wxyz")))
+    sink.start({"scenario": "x"}, "<mujoco/>", layout)
+    n_flushed = BATCH_TICKS + 7
+    for i in range(n_flushed + 30):
+        sink.tick(i * 0.002, np.array([0.0, 0.0, i, 1.0, 0.0, 0.0, 0.0]))
+        if i == n_flushed - 1:
+            sink.flush()
+            shutil.copy(p, tmp_path / "killed.mcap")  # the file as a kill -9 would leave it
+    sink.abort()
+    killed = read_log(tmp_path / "killed.mcap")
+    assert killed.values("/state")[:, 2].tolist() == list(range(n_flushed))
+    log = read_log(p)
+    assert log.values("/state")[:, 2].tolist() == list(range(n_flushed + 30))
+    with p.open("rb") as f:
+        order = [
+            (ch.topic, m.log_time)
+            for _, ch, m in make_reader(f).iter_messages(log_time_order=False)
+        ]
+    state_times = [t for topic, t in order if topic == "/state"]
+    assert state_times == sorted(state_times) and len(state_times) == n_flushed + 30
+    tf_at = [k for k, (topic, _) in enumerate(order) if topic == "/tf"]
+    assert len(tf_at) == (n_flushed + 30 + 4) // 5
+    for k in tf_at:  # right after the /state of its own tick
+        assert order[k - 1] == ("/state", order[k][1])
+
+
 def test_bad_files_are_named(tmp_path):
     with pytest.raises(LogFormatError, match="no such file"):
         read_log(tmp_path / "none.mcap")
