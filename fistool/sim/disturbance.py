@@ -38,7 +38,7 @@ class PushSchedule:
     def force(self, tick: int, yaw: float) -> tuple[FloatArray, int]:
         """``(3,)`` world force (N) during control tick ``tick`` and the active push (-1: none)."""
         if tick >= self._end:
-            return np.zeros(3), -1
+            return _NO_FORCE, -1
         for i, (p, (k0, n)) in enumerate(zip(self.pushes, self.ticks, strict=True)):
             if k0 <= tick < k0 + n:
                 f = self._world.get(i)
@@ -50,7 +50,12 @@ class PushSchedule:
                     f = J / (n * self.dt)
                     self._world[i] = f
                 return f, i
-        return np.zeros(3), -1
+        return _NO_FORCE, -1
+
+
+#: The force when no push acts: one read-only array, not a new one every tick.
+_NO_FORCE = np.zeros(3)
+_NO_FORCE.flags.writeable = False
 
 
 class LeashModel:

@@ -33,7 +33,7 @@ from fistool.sim.disturbance import LeashModel, PushSchedule
 from fistool.sim.mjcf import compile_spec, pin_to_qpos, robot_spec, sim_index
 from fistool.sim.record import TickRecorder, TickWorld, surface_labels
 from fistool.sim.scenario import Scenario
-from fistool.sim.schedules import belt_speeds, command_values
+from fistool.sim.schedules import belt_speeds_held, command_held
 from fistool.sim.world import add_world, enable_belts, surface_at
 
 FloatArray = NDArray[np.float64]
@@ -250,6 +250,7 @@ class ScenarioRun:
         n = sc.sensor_noise
         self._noisy = bool(n.base_vel_mps or n.base_omega_rps or n.joint_pos_rad or n.joint_vel_rps)
         self._last_cmd, self._last_cmd_values = Command(), (0.0, 0.0, 0.0)
+        self._cmd_until = -math.inf
         self.base_height0 = float(self.d.qpos[2])
         self.notes = list(self.robot.notes) + list(self.rs.notes) + self.controller.notes
 
@@ -356,6 +357,8 @@ class ScenarioRun:
         base_body = idx.base_body_id
         act = as_slice(idx.actuator_ids)
         belts = sc.world.belts
+        speeds: list[float] = []
+        belts_until = -math.inf
         wall0 = time.perf_counter()
         t = 0.0
         stop = _InterruptFlag()
@@ -384,12 +387,10 @@ class ScenarioRun:
                 tick_contact[n_logged] = contact
                 n_logged += 1
                 # World at this tick.
-                if belts:
-                    speeds = belt_speeds(belts, t)
+                if belts and t >= belts_until:  # (between their changes the speeds stand)
+                    speeds, belts_until = belt_speeds_held(belts, t)
                     for gid, v in zip(self.belt_geoms, speeds, strict=True):
                         m.geom_surfacevel[gid, 0] = -v
-                else:
-                    speeds = []
                 cmd = self._command(t)
                 s = self.state(contact)
                 tau = self.controller.step(s, cmd)
@@ -478,7 +479,9 @@ class ScenarioRun:
         return summary
 
     def _command(self, t: float) -> Command:
-        v = command_values(self.sc.command, t, self.sc.command_ramp_s)
+        if t < self._cmd_until:  # between a schedule's changes: recomputed only at the next
+            return self._last_cmd
+        v, self._cmd_until = command_held(self.sc.command, t, self.sc.command_ramp_s)
         if v != self._last_cmd_values:  # the same command as last tick: the same object
             self._last_cmd, self._last_cmd_values = Command(*v), v
         return self._last_cmd

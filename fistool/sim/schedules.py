@@ -5,6 +5,7 @@ analysis reads a log's segments and recoveries from them, so neither re-derives 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from fistool.control.state import Command
@@ -20,36 +21,57 @@ def command_values(
     segments: tuple[CommandSegment, ...], t: float, ramp_s: float
 ) -> tuple[float, float, float]:
     """:func:`command_at` as ``(vx_mps, vy_mps, yaw_rate_rps)``."""
+    return command_held(segments, t, ramp_s)[0]
+
+
+def command_held(
+    segments: tuple[CommandSegment, ...], t: float, ramp_s: float
+) -> tuple[tuple[float, float, float], float]:
+    """:func:`command_values` at ``t``, and the time before which they stay exactly these
+    (``t`` itself inside a ramp): the runner recomputes them only then."""
     cur = (0.0, 0.0, 0.0)
     for seg in segments:
         if t < seg.t_s:
-            break
+            return cur, seg.t_s
         target = (seg.vx_mps, seg.vy_mps, seg.yaw_rate_rps)
         if ramp_s > 0 and t < seg.t_s + ramp_s:
             a = (t - seg.t_s) / ramp_s
             x, y, z = cur
-            return (x + a * (target[0] - x), y + a * (target[1] - y), z + a * (target[2] - z))
+            ramped = (x + a * (target[0] - x), y + a * (target[1] - y), z + a * (target[2] - z))
+            return ramped, t
         cur = target
-    return cur
+    return cur, math.inf
 
 
 def scheduled(points: tuple[SpeedPoint, ...], t: float, ramp_s: float) -> float:
     """Value of a piecewise-constant schedule at ``t``, each change ramped linearly over
     ``ramp_s`` from its breakpoint; 0 before the first point."""
+    return scheduled_held(points, t, ramp_s)[0]
+
+
+def scheduled_held(points: tuple[SpeedPoint, ...], t: float, ramp_s: float) -> tuple[float, float]:
+    """:func:`scheduled` at ``t``, and the time before which it stays exactly this (``t``
+    itself inside a ramp)."""
     value = 0.0
     for p in points:
         if t < p.t_s:
-            break
+            return value, p.t_s
         if ramp_s > 0 and t < p.t_s + ramp_s:
             value += (p.speed_mps - value) * (t - p.t_s) / ramp_s
-            return value
+            return value, t
         value = p.speed_mps
-    return value
+    return value, math.inf
 
 
 def belt_speeds(belts: tuple[Belt, ...], t: float) -> list[float]:
     """Each belt's speed at ``t``, m/s (positive: surface moving toward -x)."""
-    return [scheduled(b.speed, t, b.ramp_s) for b in belts]
+    return belt_speeds_held(belts, t)[0]
+
+
+def belt_speeds_held(belts: tuple[Belt, ...], t: float) -> tuple[list[float], float]:
+    """:func:`belt_speeds` at ``t``, and the time before which they all stay exactly these."""
+    held = [scheduled_held(b.speed, t, b.ramp_s) for b in belts]
+    return [v for v, _ in held], min((u for _, u in held), default=math.inf)
 
 
 @dataclass(frozen=True)

@@ -5,12 +5,20 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from fistool.robot import load_robot
 from fistool.sim.disturbance import LeashModel, PushSchedule
 from fistool.sim.mjcf import SimParams
-from fistool.sim.scenario import Belt, Board, Leash, Push, SpeedPoint, World
-from fistool.sim.schedules import scheduled
+from fistool.sim.scenario import Belt, Board, CommandSegment, Leash, Push, SpeedPoint, World
+from fistool.sim.schedules import (
+    belt_speeds_held,
+    command_held,
+    command_values,
+    scheduled,
+    scheduled_held,
+)
 from fistool.sim.world import add_world, board_ranges, enable_belts, surface_at
 
 
@@ -22,6 +30,38 @@ def test_schedule_steps_and_ramps():
     assert scheduled(pts, 3.25, 1.0) == pytest.approx(0.375)
     assert scheduled(pts, 9.0, 1.0) == pytest.approx(0.6)
     assert scheduled(pts, 3.0, 0.0) == pytest.approx(0.6)
+
+
+_times = st.floats(0.0, 20.0, allow_nan=False)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    breaks=st.lists(st.tuples(_times, st.floats(-1.0, 1.0)), min_size=1, max_size=4),
+    ramp_s=st.sampled_from([0.0, 0.15, 1.0]),
+    t=_times,
+    later=st.lists(st.floats(0.0, 1.0), min_size=1, max_size=8),
+)
+def test_a_held_schedule_value_is_the_value_at_every_time_until_it_changes(
+    breaks, ramp_s, t, later
+):
+    # The runner recomputes the command and the belt speeds only once a held value's time
+    # has passed: at every time before it, they must be exactly what it would have computed.
+    breaks = sorted(breaks)
+    pts = tuple(SpeedPoint(t_s, v) for t_s, v in breaks)
+    segs = tuple(CommandSegment(t_s, v, -v, 2 * v) for t_s, v in breaks)
+    belts = (Belt(x_range_m=(0.0, 1.0), speed=pts, ramp_s=ramp_s),)
+    value, until = scheduled_held(pts, t, ramp_s)
+    cmd, cmd_until = command_held(segs, t, ramp_s)
+    speeds, belts_until = belt_speeds_held(belts, t)
+    assert value == scheduled(pts, t, ramp_s) and speeds == [value] and belts_until == until
+    assert cmd == command_values(segs, t, ramp_s) and until >= t and cmd_until >= t
+    for frac in later:
+        t2 = t + frac * (min(until, t + 30.0) - t)
+        if t2 < until:
+            assert scheduled(pts, t2, ramp_s) == value
+        if t2 < cmd_until:
+            assert command_values(segs, t2, ramp_s) == cmd
 
 
 @pytest.fixture(scope="module")
