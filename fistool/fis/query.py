@@ -151,22 +151,36 @@ def utilities_kernel(
 
 
 @numba.njit(cache=True)
-def _cubic(C: FloatArray, R: NDArray[np.int64], w: FloatArray, skip: int | np.int64) -> float:
-    """``sum C[R_i, R_j, R_k] w_i w_j w_k`` over the entries of every stance leg but ``skip``
-    (the :func:`stance_rows` layout: entries m and S + m are stance leg m's; -1 skips none)."""
+def _gather(C: FloatArray, R: NDArray[np.int64]) -> FloatArray:
+    """``C[R_i, R_j, R_k]`` for every entry triple: the ``(n, n, n)`` block of the tensor the
+    stance rows span, read once for all of a tick's sums (the whole tensor is MBs)."""
     n = len(R)
+    G = np.empty((n, n, n))
+    for i in range(n):
+        for j in range(n):
+            for k in range(n):
+                G[i, j, k] = C[R[i], R[j], R[k]]
+    return G
+
+
+@numba.njit(cache=True)
+def _cubic(G: FloatArray, w: FloatArray, skip: int | np.int64) -> float:
+    """``sum G[i, j, k] w_i w_j w_k`` over the entries of every stance leg but ``skip`` (``G``
+    from :func:`_gather`; the :func:`stance_rows` layout: entries m and S + m are stance leg
+    m's; -1 skips none)."""
+    n = len(w)
     S = n // 2
     acc = 0.0
     for i in range(n):
-        if i % S == skip:
+        if skip >= 0 and (i == skip or i == skip + S):  # (i % S == skip, without a division)
             continue
         for j in range(n):
-            if j % S == skip:
+            if skip >= 0 and (j == skip or j == skip + S):
                 continue
             wij = w[i] * w[j]
             for k in range(n):
-                if k % S != skip:
-                    acc += C[R[i], R[j], R[k]] * wij * w[k]
+                if skip < 0 or (k != skip and k != skip + S):
+                    acc += G[i, j, k] * wij * w[k]
     return acc
 
 
@@ -204,10 +218,11 @@ def utilities_kernel_3d(
     S = len(legs)
     if S == 0:
         return 0.0
-    total = _cubic(C, R, w, np.int64(-1))  # int64, not the literal -1: one compile of _cubic
+    G = _gather(C, R)
+    total = _cubic(G, w, np.int64(-1))  # int64, not the literal -1: one compile of _cubic
     for k in range(S):
         l = legs[k]
-        rest = _cubic(C, R, w, k)
+        rest = _cubic(G, w, k)
         Us[l] = min(max(1.0 - rest / total, 0.0), 1.0) if total > 0 else 0.0
         own = _cubic_pair(C, R[k], w[k], w[S + k])
         r0, t0 = table_row(x0, delta, N, L, l, touchdown_x[l], direction[l])
