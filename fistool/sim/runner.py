@@ -184,6 +184,19 @@ class _InterruptFlag:
         self._previous = {}
 
 
+class _DataViews:
+    """The MjData arrays a tick reads and writes, as views taken once: each attribute access
+    on MjData builds a new numpy view (0.1-0.4 us), a dozen of them a tick. MjData's buffers
+    live as long as it does and mj_step never reallocates them."""
+
+    def __init__(self, d: mujoco.MjData, base_body: int) -> None:
+        self.qpos, self.qvel, self.ctrl = d.qpos, d.qvel, d.ctrl
+        self.base_R = d.xmat[base_body].reshape(3, 3)  # the base's rotation, world
+        self.base_xmat = d.xmat[base_body]
+        self.base_xfrc = d.xfrc_applied[base_body]
+        self.base_xipos = d.xipos[base_body]
+
+
 class ScenarioRun:
     """A scenario made ready to run: MuJoCo model and data, controller, disturbances."""
 
@@ -252,6 +265,7 @@ class ScenarioRun:
         self._last_cmd, self._last_cmd_values = Command(), (0.0, 0.0, 0.0)
         self._cmd_until = -math.inf
         self.base_height0 = float(self.d.qpos[2])
+        self._views = _DataViews(self.d, self.idx.base_body_id)
         self.notes = list(self.robot.notes) + list(self.rs.notes) + self.controller.notes
 
     def _place_robot(self) -> None:
@@ -271,12 +285,12 @@ class ScenarioRun:
 
     # One tick's state, as the robot's sensors would give it (plus optional noise).
     def state(self, contact: NDArray[np.bool_]) -> RobotState:
-        d, idx = self.d, self.idx
-        R = d.xmat[idx.base_body_id].reshape(3, 3)
+        v = self._views
+        R = v.base_R
         # One copy of each state vector, the fields views into it (a tick's state is its own).
-        qpos, qvel = d.qpos.copy(), d.qvel.copy()
+        qpos, qvel = v.qpos.copy(), v.qvel.copy()
         s = RobotState(
-            d.time,
+            self.d.time,
             qpos[0:3],
             qpos[3:7],
             qvel[0:3],
@@ -354,7 +368,9 @@ class ScenarioRun:
         next_flush = 1.0
         next_progress = 0.0
         next_frame = 0.0
-        base_body = idx.base_body_id
+        views = self._views
+        qpos, qvel, ctrl, R = views.qpos, views.qvel, views.ctrl, views.base_R
+        base_xmat, base_xfrc = views.base_xmat, views.base_xfrc
         act = as_slice(idx.actuator_ids)
         belts = sc.world.belts
         speeds: list[float] = []
@@ -375,7 +391,7 @@ class ScenarioRun:
                 bad = self.contacts()
                 contact = self.contact
                 # Fall?
-                bx, by, bz = d.qpos[0:3].tolist()
+                bx, by, bz = qpos[0:3].tolist()
                 under = self.surfaces[surface_at(self.surfaces, bx, by)]
                 low = bz - under.height_m < sc.fall.min_height_frac * (self.base_height0)
                 if (bad and sc.fall.non_foot_contact) or low:
@@ -394,32 +410,31 @@ class ScenarioRun:
                 cmd = self._command(t)
                 s = self.state(contact)
                 tau = self.controller.step(s, cmd)
-                d.ctrl[act] = tau
-                R = d.xmat[base_body].reshape(3, 3)
-                r00, _, _, r10 = d.xmat[base_body, :4].tolist()
+                ctrl[act] = tau
+                r00, _, _, r10 = base_xmat[:4].tolist()
                 yaw = math.atan2(r10, r00)
                 f_push, push_i = self.pushes.force(tick, yaw)
                 tension = 0.0
                 handle = None
                 if self.leash is not None:
                     f_ext = f_push.copy()
-                    att = d.qpos[0:3] + R @ self.leash.attach_base
-                    att_vel = d.qvel[0:3] + np.cross(R @ d.qvel[3:6], att - d.qpos[0:3])
+                    att = qpos[0:3] + R @ self.leash.attach_base
+                    att_vel = qvel[0:3] + np.cross(R @ qvel[3:6], att - qpos[0:3])
                     f_l, tension, handle = self.leash.force(t, att, att_vel)
                     f_ext += f_l
-                    torque = np.cross(att - d.xipos[base_body], f_l)
+                    torque = np.cross(att - views.base_xipos, f_l)
                 else:  # the push alone (it is not changed here: no copy)
                     f_ext, torque = f_push, no_torque
                 if push_i >= 0 or self.leash is not None or xfrc_set:
-                    d.xfrc_applied[base_body, :3] = f_ext
-                    d.xfrc_applied[base_body, 3:] = torque
+                    base_xfrc[:3] = f_ext
+                    base_xfrc[3:] = torque
                     # Written again next tick, zero or not, until nothing acts.
                     xfrc_set = push_i >= 0 or self.leash is not None
                 # Speed over the surface under the base, along the heading.
                 b_i = self._belt_of_surface.get(under.name) if under.kind == "belt" else None
                 v_surf = -speeds[b_i] if b_i is not None else 0.0
                 c, sn = math.cos(yaw), math.sin(yaw)
-                vx, vy = d.qvel[:2].tolist()
+                vx, vy = qvel[:2].tolist()
                 v_over = (vx - v_surf) * c + vy * sn
                 distance += v_over * dt
                 if recorder is not None:
@@ -438,7 +453,7 @@ class ScenarioRun:
                         v_surf,
                         v_over,
                     )
-                    rec = recorder.record(d.qpos, d.qvel, idx.qpos_adr, idx.dof_adr, tau, world)
+                    rec = recorder.record(qpos, qvel, idx.qpos_adr, idx.dof_adr, tau, world)
                     sink.tick(t, rec)
                     if t >= next_flush:
                         sink.flush()
