@@ -381,6 +381,8 @@ class Controller:
         self.p = dataclasses.replace(p, swing_time_s=swing_time_for(p, robot.hip_height_m))
         sched, stance_time = make_scheduler(robot, self.p)
         self.scheduler = scheduler or sched
+        # Layer 4's plants, where the scheduler has that rule (looked up once, not per tick).
+        self._plants = getattr(self.scheduler, "plants", None)
         self.stance_time_s = stance_time
         # What the user should know about these parameters on this robot (the runner prints it).
         self.notes: list[str] = list(getattr(self.scheduler, "notes", []))
@@ -549,7 +551,7 @@ class Controller:
                 st.liftoff_pos[:] = kin.foot_pos[k]
                 st.plant = False
                 arrays.put(k, st)
-        plants = getattr(self.scheduler, "plants", None)
+        plants = self._plants
         if plants is not None:
             for k in plants(ctx):
                 st = self.legs[k]

@@ -160,14 +160,14 @@ def test_workspace_limit_plants_neighbours_past_mid_swing(go1):
     modes = [STANCE, SWING, SWING, STANCE]  # its neighbour RF swings (LH too)
     since = [0.0, 0.85, 0.95, 0.0]  # RF is at phase 0.6 at t = 1.0, LH at 0.2
     out, ctx = _settle(s, lambda t: _ctx(robot, x, modes=modes, t=1.0, since=since), n=5)
-    assert s.plants(ctx) == [1]  # RF plants; LH, which just lifted, finishes its swing
+    assert s.plants(ctx) == (1,)  # RF plants; LH, which just lifted, finishes its swing
     assert 0 not in out
     # A capture step is never planted: the push that drags LF to its limit is what RF's
     # swing is catching (anymal_c standing, pushed at 45 deg: the catching foot was put down
     # mid-air and the body rolled over).
     s._caught[1] = True
     out, ctx = _settle(s, lambda t: _ctx(robot, x, modes=modes, t=1.0, since=since), n=5)
-    assert s.plants(ctx) == [] and 0 not in out
+    assert s.plants(ctx) == () and 0 not in out
 
 
 def test_a_stance_foot_not_yet_on_the_ground_is_no_support(go1):

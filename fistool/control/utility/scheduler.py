@@ -347,9 +347,12 @@ class UtilityScheduler:
             return None
         return out
 
-    def plants(self, ctx: GaitContext) -> list[int]:
+    def plants(self, ctx: GaitContext) -> tuple[int, ...]:
         """Swinging legs the workspace rule (layer 4) asks to plant now."""
-        return [k for k, p in enumerate(self._plants.tolist()) if p]
+        flags = self._plants.tolist()
+        if True not in flags:  # the usual tick: nothing built
+            return ()
+        return tuple(k for k, p in enumerate(flags) if p)
 
     def touchdown_target(self, ctx: GaitContext, leg: int) -> FloatArray:
         s = ctx.state
