@@ -1,8 +1,9 @@
 """QP solvers on the balance controller's own problems: time per tick, agreement, determinism.
 
 Records the force-distribution QPs of a 3 s go1 trot (all ticks), then solves the same
-sequence with DAQP (the controller's solver), ProxQP (dense, updated in place) and quadprog,
-in one process; then checks each for bit-identical results across processes. Needs
+sequence with DAQP (the controller's solver: through its Python wrapper, and as the controller
+calls it, its C entry point on arrays fixed once, ``fistool.control.daqp_c``), ProxQP (dense,
+updated in place) and quadprog, in one process; then checks each for bit-identical results across processes. Needs
 ``pip install proxsuite quadprog`` for the alternatives. Run: ``python benchmarks/bench_qp.py``.
 """
 
@@ -68,11 +69,24 @@ def solve_all(name: str, probs: list[tuple[np.ndarray, ...]]) -> tuple[np.ndarra
     elif name == "daqp":
         import daqp
 
-        sense = np.zeros(n_in, dtype=np.int32)
+        sense = np.zeros(n + n_in, dtype=np.int32)  # simple bounds, then rows
         t0 = time.perf_counter()
         for H, g, C, lo, hi in probs:
             x, *_ = daqp.solve(H, g, C, hi, lo, sense)
             xs.append(np.array(x))
+    elif name == "daqp-c":  # the controller's path: daqp_quadprog on arrays fixed once
+        from fistool.control.daqp_c import direct_solver
+
+        H0, g0, C0, lo0, hi0 = (np.array(a) for a in probs[0])
+        sense = np.zeros(n + n_in, dtype=np.int32)
+        qp = direct_solver(H0, g0, C0, hi0, lo0, sense)
+        if qp is None:
+            raise ImportError("this DAQP's ABI is not one fistool.control.daqp_c knows")
+        t0 = time.perf_counter()
+        for H, g, C, lo, hi in probs:  # (the copies in are timed too: 0.3 us)
+            H0[:], g0[:], C0[:], lo0[:], hi0[:] = H, g, C, lo, hi
+            qp.solve()
+            xs.append(qp.x.copy())
     elif name == "quadprog":
         import quadprog
 
@@ -95,7 +109,7 @@ def solve_all(name: str, probs: list[tuple[np.ndarray, ...]]) -> tuple[np.ndarra
 def main() -> None:
     if len(sys.argv) > 1 and sys.argv[1] == "--digest":
         probs = record_problems(1.0)
-        for name in ("daqp", "proxsuite", "quadprog"):
+        for name in ("daqp", "daqp-c", "proxsuite", "quadprog"):
             try:
                 xs, _ = solve_all(name, probs)
             except ImportError:
@@ -105,7 +119,7 @@ def main() -> None:
     probs = record_problems()
     print(f"{len(probs)} QPs recorded (12 forces, {probs[0][2].shape[0]} inequality rows)")
     ref = None
-    for name in ("daqp", "proxsuite", "quadprog"):
+    for name in ("daqp", "daqp-c", "proxsuite", "quadprog"):
         try:
             xs, dt = solve_all(name, probs)
         except ImportError:
@@ -131,10 +145,12 @@ def main() -> None:
         ).stdout
         for _ in range(4)
     ]
-    for name in ("daqp", "proxsuite", "quadprog"):
+    for name in ("daqp", "daqp-c", "proxsuite", "quadprog"):
         digests = {
-            line.split()[1] for r in runs for line in r.splitlines() if line.startswith(name)
+            line.split()[1] for r in runs for line in r.splitlines() if line.split()[0] == name
         }
+        if not digests:  # not installed
+            continue
         print(
             f"{name:10s} {'deterministic' if len(digests) == 1 else 'NOT deterministic'} over 4 processes ({len(digests)} distinct results)"
         )
