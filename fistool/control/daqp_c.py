@@ -3,7 +3,8 @@
 The balance QP has one shape for a whole run and lives in arrays allocated once
 (:class:`~fistool.control.balance.ForceQP`). ``daqp.solve`` re-reads its 20 keyword settings,
 acquires six buffers, allocates ``x`` and the multipliers and builds an ``info`` dict on every
-call: 4.3 us before any solving, 40 % of a tick's solve. Here the problem, settings and result
+call: 4.3 us on a one-variable problem. On a go1 trot's recorded problems this path takes 11.5
+against 13.4 us a solve (``benchmarks/bench_qp.py``, ``daqp-c``). Here the problem, settings and result
 structs are built once, pointing at those arrays, and each solve is one ``ctypes`` call into
 the same compiled library, with the same default settings (``daqp_default_settings``, which
 are the wrapper's): the same arithmetic, so the same result to the bit
