@@ -183,6 +183,15 @@ class UtilityParams:
             time (the body falls while the foot is in the air: go1 standing, pushed sideways
             at 2 N s/kg, rolls over before a whole swing lands and is caught by swings of
             0.65).
+        capture_hasten_frac: when the capture point of the body's velocity error lies more than
+            this many stance half-widths from the CoM (a push), the legs in swing end their
+            swings at ``capture_swing_frac`` of the nominal swing, or now if they are past it
+            (0: off). A push mid-swing leaves a diagonal support, which cannot hold the roll a
+            lateral push gives: go1 trotting at 0.3 m/s, pushed at 225 deg by 1 N s/kg while
+            LF and RH swung, rolled 0.4 rad before they landed and fell on all three seeds
+            (the clocked trot, whose swing was ending, 0.11 rad). With this rule it stands
+            on all three, and the ``push-small`` map's go1 walking sum rises from 15.5 to 18.0
+            N s/kg (seed 0).
         swing_within_support: a swing lasts no longer than the support it leaves can carry the
             body, when that support has carried it for half a swing or more: until the first of
             its legs reaches the foot x where its U falls to ``U_bar``, at the speed its foot
@@ -222,6 +231,7 @@ class UtilityParams:
     speed_filter_hz: Positive = 0.5
     capture_step: bool = True
     capture_swing_frac: Annotated[float, Bounds(0.0, 1.0, low_open=True)] = 0.65
+    capture_hasten_frac: NonNegative = 1.0
     swing_within_support: bool = True
     recovery: bool = True
     recovery_margin_frac: NonNegative = 0.05

@@ -841,3 +841,30 @@ def test_the_targets_of_all_swinging_legs_at_once_equal_each_legs_own(go1):
     for k, target in own.items():
         np.testing.assert_array_equal(out[k], target)
     assert np.isnan(out[[1, 3]]).all()
+
+
+def test_a_push_ends_the_swings_under_way_at_the_capture_swing():
+    # A capture point beyond capture_hasten_frac stance half-widths ends the swings under way
+    # at capture_swing_frac of a swing (at once if past it); a smaller one, a stance leg and
+    # a rule switched off (0) change nothing.
+    from fistool.control.utility.onset import _hasten_swings
+    from fistool.control.utility.structs import TICK_PARAMS
+
+    par = np.zeros(1, dtype=TICK_PARAMS)
+    par[0]["capture_hasten_frac"], par[0]["half_width_m"] = 1.0, 0.1
+    par[0]["hip_height_m"], par[0]["swing_time_s"], par[0]["capture_swing_frac"] = 0.25, 0.2, 0.65
+    omega = np.sqrt(9.81 / 0.25)
+    swing = np.array([True, True, False, True])
+    since = np.array([0.95, 0.84, 0.0, 0.99])  # at t = 1: 0.25, 0.8 and 0.05 of a swing done
+    zero = np.zeros(3)
+
+    def hasten(v_err: float, frac: float = 1.0) -> list[float]:
+        par[0]["capture_hasten_frac"] = frac
+        scale = np.array([1.0, 1.0, 1.0, 0.5])
+        _hasten_swings(par[0], 1.0, np.array([0.0, -v_err, 0.0]), zero, zero, swing, since, scale)
+        return scale.tolist()
+
+    assert hasten(0.9 * 0.1 * omega) == [1.0, 1.0, 1.0, 0.5]  # inside: nothing moves
+    # Leg 0 to the capture swing, leg 1 (past it) ends now, leg 2 stands, leg 3's is shorter.
+    assert hasten(1.1 * 0.1 * omega) == pytest.approx([0.65, 0.8, 1.0, 0.5], abs=1e-12)
+    assert hasten(5.0, frac=0.0) == [1.0, 1.0, 1.0, 0.5]

@@ -520,7 +520,40 @@ def _liftoffs_tick(
         swing_dir[out[i]] = direction
         caught[out[i]] = captured[out[i]]
         swing_scale[out[i]] = par["capture_swing_frac"] if captured[out[i]] else 1.0
+    _hasten_swings(par, t, base_vel, surface_vel, v_cmd, swing, since_s, swing_scale)
     return n_out
+
+
+@numba.njit(cache=True)
+def _hasten_swings(
+    par: Any,
+    t: float,
+    base_vel: FloatArray,
+    surface_vel: FloatArray,
+    v_cmd: FloatArray,
+    swing: NDArray[np.bool_],
+    since_s: FloatArray,
+    swing_scale: FloatArray,
+) -> None:
+    """A push: with the capture point of the body's velocity error more than
+    ``capture_hasten_frac`` stance half-widths from the CoM, the legs in swing (before this
+    tick's lifts) end their swings at ``capture_swing_frac`` of the nominal swing, or now if
+    past it. A diagonal support cannot hold the roll a lateral push gives; four feet down can
+    (:class:`~fistool.control.params.UtilityParams`)."""
+    frac = par["capture_hasten_frac"]
+    if frac <= 0.0:
+        return
+    ex = base_vel[0] - surface_vel[0] - v_cmd[0]
+    ey = base_vel[1] - surface_vel[1] - v_cmd[1]
+    omega = math.sqrt(GRAVITY / par["hip_height_m"])
+    if not math.hypot(ex, ey) / omega > frac * par["half_width_m"]:
+        return
+    T = par["swing_time_s"]
+    for k in range(swing.shape[0]):
+        if swing[k]:
+            end = max(par["capture_swing_frac"], (t - since_s[k]) / T)
+            if end < swing_scale[k]:
+                swing_scale[k] = end
 
 
 @numba.njit(cache=True)

@@ -155,6 +155,7 @@ class UtilityScheduler:
             attitude_gain=p.attitude_gain,
             capture_step=bool(p.capture_step),
             capture_swing_frac=p.capture_swing_frac,
+            capture_hasten_frac=p.capture_hasten_frac,
         )
         # State.
         self._st = new_state(FORWARD)

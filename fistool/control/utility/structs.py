@@ -54,6 +54,7 @@ TICK_PARAMS = np.dtype(
         ("attitude_gain", np.float64),  # the attitude term's gain (0: off)
         ("capture_step", np.bool_),  # layer 0: step when the capture point leaves the support
         ("capture_swing_frac", np.float64),  # a capture step's swing time, of the nominal
+        ("capture_hasten_frac", np.float64),  # capture-point offset that ends swings, half-widths
     ]
 )
 
