@@ -494,7 +494,7 @@ class ScenarioRun:
         return summary
 
     def _command(self, t: float) -> Command:
-        if t < self._cmd_until:  # between a schedule's changes: recomputed only at the next
+        if t < self._cmd_until:  # the schedule holds this command until its next change
             return self._last_cmd
         v, self._cmd_until = command_held(self.sc.command, t, self.sc.command_ramp_s)
         if v != self._last_cmd_values:  # the same command as last tick: the same object
