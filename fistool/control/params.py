@@ -190,8 +190,9 @@ class UtilityParams:
             lateral push gives: go1 trotting at 0.3 m/s, pushed at 225 deg by 1 N s/kg while
             LF and RH swung, rolled 0.4 rad before they landed and fell on all three seeds
             (the clocked trot, whose swing was ending, 0.11 rad). With this rule it stands
-            on all three, and the ``push-small`` map's go1 walking sum rises from 15.5 to 18.0
-            N s/kg (seed 0).
+            on all three. Over ``push-sweep``'s three seeds it trades between robots: walking,
+            go1's summed largest impulse 15.5 -> 17.5 N s/kg, anymal_c's 18.0 -> 15.5 (at 2
+            half-widths anymal_c keeps its pushes and go1 loses its own).
         swing_within_support: a swing lasts no longer than the support it leaves can carry the
             body, when that support has carried it for half a swing or more: until the first of
             its legs reaches the foot x where its U falls to ``U_bar``, at the speed its foot
