@@ -75,13 +75,14 @@ def solve_all(name: str, probs: list[tuple[np.ndarray, ...]]) -> tuple[np.ndarra
             x, *_ = daqp.solve(H, g, C, hi, lo, sense)
             xs.append(np.array(x))
     elif name == "daqp-c":  # the controller's path: daqp_quadprog on arrays fixed once
-        from fistool.control.daqp_c import direct_solver
+        from fistool.control.daqp_c import DirectQP, daqp_library
 
         H0, g0, C0, lo0, hi0 = (np.array(a) for a in probs[0])
         sense = np.zeros(n + n_in, dtype=np.int32)
-        qp = direct_solver(H0, g0, C0, hi0, lo0, sense)
-        if qp is None:
+        lib = daqp_library()
+        if lib is None:
             raise ImportError("this DAQP's ABI is not one fistool.control.daqp_c knows")
+        qp = DirectQP(lib, H0, g0, C0, hi0, lo0, sense)
         t0 = time.perf_counter()
         for H, g, C, lo, hi in probs:  # (the copies in are timed too: 0.3 us)
             H0[:], g0[:], C0[:], lo0[:], hi0[:] = H, g, C, lo, hi

@@ -22,7 +22,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from fistool.control.daqp_c import direct_solver
+from fistool.control.daqp_c import DirectQP, daqp_library
 from fistool.control.params import FRICTION_PYRAMIDS, BalanceGains
 from fistool.errors import ParameterError
 
@@ -225,7 +225,12 @@ class ForceQP:
         self._hi = np.zeros(n + self.n_cone + nj + n_null)
         self._inv_span = 1.0 / self.tau_span
         self.keep_problems = False  # benchmarks/bench_qp.py records every problem
-        self._direct = direct_solver(self._H, self._g, self.C, self._hi, self._lo, self._sense)
+        lib = daqp_library()
+        self._direct = (
+            DirectQP(lib, self._H, self._g, self.C, self._hi, self._lo, self._sense)
+            if lib is not None
+            else None
+        )
         self._bounds: dict[tuple[bool, ...], Any] = {}
         self.last_iterations = 0
         self.solved = True

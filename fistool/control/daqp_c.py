@@ -12,7 +12,7 @@ are the wrapper's): the same arithmetic, so the same result to the bit
 
 The structs' layout is DAQP's C ABI (``csrc/include/types.h`` and ``api.h``), which is not a
 public promise: it is used only on the versions in :data:`KNOWN_ABI`, whose headers were read;
-any other version gets ``daqp.solve`` (:func:`direct_solver` returns ``None``).
+any other version gets ``daqp.solve`` (:func:`daqp_library` returns ``None``).
 """
 
 from __future__ import annotations
@@ -123,16 +123,9 @@ class DirectQP:
         return res.exitflag, res.iter
 
 
-def direct_solver(
-    H: NDArray[np.float64],
-    f: NDArray[np.float64],
-    A: NDArray[np.float64],
-    bupper: NDArray[np.float64],
-    blower: NDArray[np.float64],
-    sense: NDArray[np.int32],
-) -> DirectQP | None:
-    """A :class:`DirectQP` on these arrays, or ``None`` where the installed DAQP's ABI is not
-    one this module knows (then use ``daqp.solve``)."""
+def daqp_library() -> ctypes.CDLL | None:
+    """The installed DAQP's compiled library, for :class:`DirectQP`; ``None`` where its ABI is
+    not one this module knows (then use ``daqp.solve``)."""
     try:
         version = metadata.version("daqp")
     except metadata.PackageNotFoundError:
@@ -141,5 +134,4 @@ def direct_solver(
         return None
     import daqp
 
-    lib = ctypes.CDLL(daqp.__file__)
-    return DirectQP(lib, H, f, A, bupper, blower, sense)
+    return ctypes.CDLL(daqp.__file__)

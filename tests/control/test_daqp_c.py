@@ -9,15 +9,14 @@ import pytest
 from fistool.control import daqp_c
 from fistool.control.balance import BalanceGains, ForceQP
 from fistool.control.controller import Controller
-from fistool.control.daqp_c import direct_solver
+from fistool.control.daqp_c import DirectQP, daqp_library
 from fistool.robot import load_robot
 from tests.control.standing import standing_state
 
+LIB = daqp_library()
 pytestmark = pytest.mark.skipif(
-    direct_solver(np.eye(1), np.zeros(1), np.zeros((0, 1)), np.ones(1), -np.ones(1),
-                  np.zeros(1, dtype=np.intc)) is None,
-    reason="the installed DAQP's ABI is not one fistool.control.daqp_c knows",
-)  # fmt: skip
+    LIB is None, reason="the installed DAQP's ABI is not one fistool.control.daqp_c knows"
+)
 
 
 def _problem(rng: np.random.Generator, n: int, m_rows: int, feasible: bool):
@@ -36,8 +35,7 @@ def _problem(rng: np.random.Generator, n: int, m_rows: int, feasible: bool):
 def test_the_direct_call_solves_as_the_wrapper_does(feasible):
     rng = np.random.default_rng(3)
     H, f, A, hi, lo, sense = _problem(rng, 6, 9, feasible)
-    direct = direct_solver(H, f, A, hi, lo, sense)
-    assert direct is not None
+    direct = DirectQP(LIB, H, f, A, hi, lo, sense)
     for _ in range(20):  # one solver refilled in place, as the balance QP does each tick
         H[:], f[:], A[:] = _problem(rng, 6, 9, feasible)[:3]
         x, _, flag, info = daqp.solve(H, f, A, hi, lo, sense.copy())
@@ -50,16 +48,15 @@ def test_the_direct_call_solves_as_the_wrapper_does(feasible):
 
 def test_an_unknown_daqp_version_falls_back_to_the_wrapper(monkeypatch):
     monkeypatch.setattr(daqp_c.metadata, "version", lambda name: "99.0.0")
-    H, f, A, hi, lo, sense = _problem(np.random.default_rng(0), 3, 2, True)
-    assert direct_solver(H, f, A, hi, lo, sense) is None
+    assert daqp_library() is None
 
 
 def test_arrays_the_structs_cannot_point_at_are_refused():
     H, f, A, hi, lo, sense = _problem(np.random.default_rng(0), 3, 2, True)
     with pytest.raises(ValueError, match="sense"):
-        direct_solver(H, f, A, hi, lo, sense.astype(np.int64))
+        DirectQP(LIB, H, f, A, hi, lo, sense.astype(np.int64))
     with pytest.raises(ValueError, match="A must be a C-contiguous"):
-        direct_solver(H, f, np.asfortranarray(np.ones((3, 3))), hi, lo, sense)
+        DirectQP(LIB, H, f, np.asfortranarray(np.ones((3, 3))), hi, lo, sense)
 
 
 def test_the_balance_qp_gives_the_same_forces_either_way():
