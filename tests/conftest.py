@@ -38,6 +38,9 @@ def pytest_configure(config: pytest.Config) -> None:
     import os
     import tempfile
 
+    # Every kernel call site bound to its entry point checks its argument types on each call
+    # (fistool.kernel_entry): a call site whose types drift fails here, not in silence.
+    os.environ["FISTOOL_CHECK_KERNEL_TYPES"] = "1"
     if os.environ.get(_SESSION_CACHE_ENV):  # an xdist worker: its controller's cache
         os.environ["FISTOOL_CACHE_DIR"] = os.environ[_SESSION_CACHE_ENV]
         return

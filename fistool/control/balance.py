@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 from fistool.control.daqp_c import DirectQP, daqp_library
 from fistool.control.params import FRICTION_PYRAMIDS, BalanceGains
 from fistool.errors import ParameterError
+from fistool.kernel_entry import entry_on_first_call
 
 FloatArray = NDArray[np.float64]
 GRAVITY = 9.81
@@ -235,6 +236,7 @@ class ForceQP:
         self.last_iterations = 0
         self.solved = True
         self.failures = 0  # ticks where the QP found no solution (reported in the log)
+        self._k_fill_problem = entry_on_first_call(self, "_k_fill_problem", _fill_problem)
 
     def _stance_bounds(
         self, stance: tuple[bool, ...]
@@ -294,7 +296,7 @@ class ForceQP:
         """
         A, C, H, g = self.A, self.C, self._H, self._g
         lo_b, hi_b, swing_joint = self._stance_bounds(stance)
-        _fill_problem(
+        self._k_fill_problem(
             A, C, self._lo, self._hi, r, self._moment_scale, J_act, self._torque_factor,
             lo_b, hi_b, swing_joint, tau_lo, tau_hi, gravity, self._inv_span, self.n_cone,
             wrench, self.scale, self.gains.horizontal_force_weight, self.friction_force,

@@ -35,6 +35,7 @@ from fistool.control.state import STANCE, SWING, Command, RobotState, yaw_of
 from fistool.control.support import support_sway
 from fistool.control.swing import swing_forces
 from fistool.control.utility import UtilityScheduler
+from fistool.kernel_entry import entry_on_first_call
 from fistool.records import Field, RecordLayout, per_leg, prefixed
 from fistool.robot.model import RobotModel
 
@@ -472,6 +473,14 @@ class Controller:
             robot.hip_height_m,
             self._arrays,
         )
+        for name, kernel in (
+            ("_k_surface_and_landings", _surface_and_landings),
+            ("_k_pd_wrench", _pd_wrench),
+            ("_k_joint_torques", _joint_torques),
+            ("_k_write_terms", _write_terms),
+            ("_k_swing_forces", swing_forces),
+        ):
+            setattr(self, name, entry_on_first_call(self, name, kernel))
 
     def _leg_mass(self, joints: tuple[str, ...]) -> float:
         m = self.robot.model
@@ -528,7 +537,7 @@ class Controller:
         T = self.p.swing_time_s
         scale = self._swing_scale if self._swing_scale is not None else self._ones
         contact = s.foot_contact
-        ending = _surface_and_landings(
+        ending = self._k_surface_and_landings(
             t, self.surface_settle_s, self.alpha_surface, kin.foot_vel, contact, T, scale,
             self.p.early_contact_phase, arrays.stance, arrays.since_s, arrays.landed,
             self.surface_vel, self._ending,
@@ -583,7 +592,9 @@ class Controller:
         else:
             forces = np.zeros((len(self.legs), 3))
         tau = self.tau = np.empty(len(gravity))
-        _joint_torques(gravity, forces, F_swing, swing, kin.J_act, self.tau_lo, self.tau_hi, tau)
+        self._k_joint_torques(
+            gravity, forces, F_swing, swing, kin.J_act, self.tau_lo, self.tau_hi, tau
+        )
         self._wrench, self._forces, self._t = wrench, forces, t
         return tau
 
@@ -612,7 +623,7 @@ class Controller:
                 if st.mode != STANCE and not st.plant:
                     st.target[:] = self.scheduler.touchdown_target(ctx, k)
         scale = self._swing_scale if self._swing_scale is not None else self._ones
-        swing_forces(
+        self._k_swing_forces(
             swing, arrays.liftoff_pos, arrays.target, arrays.since_s, ctx.state.t_s, T, scale,
             self.step_height, self.kp_swing, self.kd_swing, kin.foot_pos, kin.foot_vel, out,
         )  # fmt: skip
@@ -676,7 +687,7 @@ class Controller:
             sx, sy = self.sway.tolist()
             ex, ey = ex + sx, ey + sy
         wrench = np.empty(6)
-        self._ref_yaw = _pd_wrench(
+        self._ref_yaw = self._k_pd_wrench(
             ex, ey, self._ref_yaw, s.base_pos, s.base_lin_vel, s.base_ang_vel, v_cmd,
             cmd.yaw_rate_rps, kin.R, kin.foot_pos, self._arrays.stance, dt, self.base_height,
             self._wrench_gains, self._pitch_int, self.Ig, wrench,
@@ -727,7 +738,7 @@ class Controller:
     def write_terms(self, v: FloatArray) -> None:
         """This tick's internals into record ``v`` (after :meth:`step`, :meth:`bind_terms`)."""
         a, qp = self._arrays, self.qp
-        _write_terms(
+        self._k_write_terms(
             v, self._c_legs, self._c_body, a.swing, a.since_s, self._t, a.steps, a.target,
             self._forces, self._wrench, self.surface_vel, qp.last_iterations, qp.solved,
             qp.failures, self.sway,

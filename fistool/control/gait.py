@@ -17,6 +17,7 @@ from numpy.typing import NDArray
 
 from fistool.control.kinematics import Kinematics
 from fistool.control.state import STANCE, Command, RobotState
+from fistool.kernel_entry import entry_on_first_call
 from fistool.records import Field, RecordLayout
 
 FloatArray = NDArray[np.float64]
@@ -350,6 +351,7 @@ class ClockedScheduler:
         self._foot_offset_y: FloatArray | None = None  # per leg, from the robot (first use)
         self._supports: dict[tuple[bool, ...], NDArray[np.bool_]] = {}
         self.phase = 0.0
+        self._k_raibert_legs = entry_on_first_call(self, "_k_raibert_legs", _raibert_legs)
 
     @property
     def largest_next_support(self) -> int:
@@ -394,7 +396,7 @@ class ClockedScheduler:
         off_y = self._foot_offset_y
         if off_y is None:
             off_y = self._foot_offset_y = np.array([leg.foot_offset_y for leg in kin.robot.legs])
-        _raibert_legs(
+        self._k_raibert_legs(
             a.swing, a.plant, s.t_s, a.since_s, ctx.swing_time_s, s.base_lin_vel, kin.hip_pos,
             kin.R, off_y, ctx.surface_vel, ctx.v_cmd_world,
             self.gain * (ctx.hip_height_m / GRAVITY) ** 0.5, 0.5 * ctx.stance_time_s,

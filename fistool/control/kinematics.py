@@ -14,6 +14,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from fistool.control.state import RobotState
+from fistool.kernel_entry import entry_on_first_call
 from fistool.robot.model import RobotModel
 
 FloatArray = NDArray[np.float64]
@@ -183,11 +184,13 @@ class Kinematics:
         self.gravity = np.zeros(len(self.act_v))
         self.com = np.zeros(3)
         self.foot_rel_com = np.zeros((self.n_legs, 3))
+        self._pinocchio_state = entry_on_first_call(self, "_pinocchio_state", _pinocchio_state)
+        self._foot_kinematics = entry_on_first_call(self, "_foot_kinematics", _foot_kinematics)
 
     def update(self, s: RobotState) -> None:
         m, data = self.model, self.data
         q, v, R = self.q, self.v, self.R
-        _pinocchio_state(
+        self._pinocchio_state(
             s.base_pos, s.base_quat, s.base_lin_vel, s.base_ang_vel, s.q, s.qd,
             self._q_idx, self._v_idx, q, v, R,
         )  # fmt: skip
@@ -197,7 +200,7 @@ class Kinematics:
         foot_pos = self.foot_pos
         for k, p in enumerate(self._foot_translations):
             foot_pos[k] = p
-        _foot_kinematics(
+        self._foot_kinematics(
             self._J, self._supports, v, self._v_idx, foot_pos, s.base_pos, R, self.hip_base,
             self.com_base, self._J_all, self.J_act, self.foot_vel, self.hip_pos, self.com,
             self.foot_rel_com,

@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 
 from fistool.control.controller import Controller
 from fistool.control.state import Command
+from fistool.kernel_entry import entry_on_first_call
 from fistool.records import Field, RecordLayout, per_leg, prefixed, vector
 
 if TYPE_CHECKING:
@@ -148,6 +149,7 @@ class TickRecorder:
         self._n_runner = sum(1 for c in L.columns if not c.startswith("ctrl."))
         self._no_handle = np.full(3, math.nan)
         self._no_speeds = np.zeros(0)
+        self._k_fill = entry_on_first_call(self, "_k_fill", _fill_runner_record)
 
     def record(
         self,
@@ -163,7 +165,7 @@ class TickRecorder:
         kin = self.controller.kin
         cmd = w.cmd
         handle = w.handle if w.handle is not None else self._no_handle
-        filled = _fill_runner_record(
+        filled = self._k_fill(
             self.values, qpos, qvel, q_adr, qd_adr, tau, w.R, w.v_over, w.v_surf,
             kin.foot_pos, kin.hip_pos, w.contact, w.force, w.surface,
             cmd.vx_mps, cmd.vy_mps, cmd.yaw_rate_rps, np.array(w.speeds, dtype=np.float64) if w.speeds else self._no_speeds,

@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 from fistool.control.controller import Controller
 from fistool.control.kinematics import as_slice
 from fistool.control.state import Command, RobotState
+from fistool.kernel_entry import entry_on_first_call
 from fistool.records import RecordLayout
 from fistool.robot.model import RobotModel, load_robot, restrict_leg_motion
 from fistool.robot.override import load_override
@@ -266,6 +267,10 @@ class ScenarioRun:
         self._cmd_until = -math.inf
         self.base_height0 = float(self.d.qpos[2])
         self._views = _DataViews(self.d, self.idx.base_body_id)
+        # MuJoCo's contact fields are strided views, contiguous when there is one contact.
+        self._k_foot_contacts = entry_on_first_call(
+            self, "_k_foot_contacts", _foot_contacts, any_layout=True
+        )
         self.notes = list(self.robot.notes) + list(self.rs.notes) + self.controller.notes
 
     def _place_robot(self) -> None:
@@ -315,7 +320,7 @@ class ScenarioRun:
         ('' if none)."""
         m, d = self.m, self.d
         c = d.contact
-        rg = _foot_contacts(
+        rg = self._k_foot_contacts(
             d.ncon, c.geom1, c.geom2, c.efc_address, c.dim, c.frame, d.efc_force,
             self.world_geom, self.foot_of_geom, self._label_of, self.contact, self.force,
             self.surface,

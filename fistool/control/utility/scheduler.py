@@ -38,6 +38,7 @@ from fistool.fis.sets import BACKWARD, FORWARD
 from fistool.fis.tables import FISTables
 from fistool.fis.threshold import marginal_utility_band
 from fistool.fis.utility import leg_touchdown_ratios, touchdown_position
+from fistool.kernel_entry import entry_on_first_call
 from fistool.records import Field, RecordLayout, prefixed
 from fistool.robot.model import RobotModel
 
@@ -197,6 +198,13 @@ class UtilityScheduler:
             self.swing_scale, self._lo_cache, self._rec,
         )  # fmt: skip
         self._kd = kernel_data(self._ut, self._sw, self._legs, self._prm, self._st, self._dec)
+        for name, kernel in (
+            ("_k_liftoffs_tick", liftoffs_tick),
+            ("_k_next_support", _next_support),
+            ("_k_touchdown_legs", touchdown_legs),
+            ("_k_write_utility_terms", _write_utility_terms),
+        ):
+            setattr(self, name, entry_on_first_call(self, name, kernel))
         self.notes = self._threshold_notes()
 
     def _threshold_notes(self) -> list[str]:
@@ -252,7 +260,7 @@ class UtilityScheduler:
     def liftoffs(self, ctx: GaitContext) -> list[int]:
         kin, s = ctx.kin, ctx.state
         a = ctx.leg_arrays()
-        n_out = liftoffs_tick(
+        n_out = self._k_liftoffs_tick(
             self._kd,
             s.t_s, kin.R, kin.com, kin.foot_pos, kin.hip_pos, s.base_lin_vel, ctx.surface_vel,
             ctx.v_cmd_world, a.swing, a.landed, a.since_s,
@@ -342,7 +350,7 @@ class UtilityScheduler:
         None while no leg is near a lift-off (every U above the highest U_bar the attitude
         term may set: a robot standing still)."""
         out = self._next_support
-        if not _next_support(
+        if not self._k_next_support(
             self.U, ctx.leg_arrays().stance, self.partners, self._u_near_liftoff, out
         ):
             return None
@@ -369,7 +377,7 @@ class UtilityScheduler:
     def touchdown_targets(self, ctx: GaitContext, target: FloatArray) -> None:
         """:meth:`touchdown_target` of every swinging leg not planted, into ``target``."""
         s, a = ctx.state, ctx.leg_arrays()
-        touchdown_legs(
+        self._k_touchdown_legs(
             self._kd, a.swing, a.plant, s.t_s, a.since_s, a.liftoff_pos, s.base_lin_vel,
             ctx.kin.hip_pos, ctx.v_cmd_world, a.stance_landed, target,
         )  # fmt: skip
@@ -417,7 +425,7 @@ class UtilityScheduler:
         self._c_gait = c(f"{gait_prefix}.*").astype(np.intp)
 
     def write_terms(self, v: FloatArray) -> None:
-        _write_utility_terms(self._kd, v, self._c_arrays, self._c_rec, self._c_gait)
+        self._k_write_utility_terms(self._kd, v, self._c_arrays, self._c_rec, self._c_gait)
 
 
 @numba.njit(cache=True)
