@@ -16,11 +16,13 @@ site whose types drift fails in the tests rather than reading memory the wrong w
 
 from __future__ import annotations
 
+import operator
 import os
 from collections.abc import Callable
 from typing import Any
 
 from numba import types
+from numba._dispatcher import compute_fingerprint
 
 CHECK_ENV = "FISTOOL_CHECK_KERNEL_TYPES"
 
@@ -61,13 +63,45 @@ def entry_point(kernel: Any, *args: Any, any_layout: bool = False) -> Callable[.
     entry: Callable[..., Any] = kernel.compile(sig)
     if os.environ.get(CHECK_ENV) != "1":
         return entry
+    return _checked(kernel, entry, sig, args)
+
+
+def _checked(
+    kernel: Any, entry: Callable[..., Any], sig: tuple[types.Type, ...], args: tuple[Any, ...]
+) -> Callable[..., Any]:
+    """``entry`` behind a check of each call's argument types against ``sig``. numba's
+    ``typeof`` costs about 13 us an argument from Python; its C fingerprint (dtype, dimensions,
+    layout, writability; scalars' kind) 0.1 us, so each call compares fingerprints and types
+    only those it has not seen. Arguments without a fingerprint (structure references) are
+    compared by Python class."""
     name = kernel.py_func.__qualname__
+    printable, by_class = [], []
+    for i, a in enumerate(args):
+        try:
+            compute_fingerprint(a)
+            printable.append(i)
+        except NotImplementedError:
+            by_class.append((i, type(a)))
+    # itemgetter gives a tuple from two indices up (one index twice for one).
+    pick: Callable[[tuple[Any, ...]], tuple[Any, ...]] = (
+        operator.itemgetter(*(printable * 2 if len(printable) == 1 else printable))
+        if printable
+        else (lambda a: ())
+    )
+    seen: set[tuple[bytes, ...]] = set()
 
     def checked(*a: Any) -> Any:
-        for i, (b, x) in enumerate(zip(sig, a, strict=True)):
-            got = kernel.typeof_pyval(x)
-            if not _accepts(b, got):
-                raise TypeError(f"{name}: argument {i} is {got}, bound as {b}")
+        try:
+            key = tuple(map(compute_fingerprint, pick(a)))
+        except NotImplementedError:
+            key = None
+        if key not in seen or any(type(a[i]) is not c for i, c in by_class):
+            for i, (b, x) in enumerate(zip(sig, a, strict=True)):
+                got = kernel.typeof_pyval(x)
+                if not _accepts(b, got):
+                    raise TypeError(f"{name}: argument {i} is {got}, bound as {b}")
+            if key is not None:
+                seen.add(key)
         return entry(*a)
 
     return checked
