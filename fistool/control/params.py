@@ -193,6 +193,18 @@ class UtilityParams:
             on all three. Over ``push-sweep``'s three seeds it trades between robots: walking,
             go1's summed largest impulse 15.5 -> 17.5 N s/kg, anymal_c's 18.0 -> 15.5 (at 2
             half-widths anymal_c keeps its pushes and go1 loses its own).
+        lateral_workspace_frac: with the body at rest (the capture point of its velocity error
+            within a tenth of a stance half-width), a stance foot that has carried it for a
+            swing time or longer and lies more than this many stance half-widths across from
+            where it stands under its hip is at its lateral workspace limit: layer 4 lifts it as
+            it does a foot at the end of its sweep (0: the sweep's limits only). The tables are
+            along the sweep, so nothing else lifts a foot that a push left out to the side: go1
+            standing, pushed to the right by 1.5 N s/kg, caught itself with all four feet
+            0.09-0.13 m to the right of their places, stood on them while the position loop
+            drew the body back over its start, and rolled over its left feet 3 s later. At rest
+            only: while the body still slides the foot it leaves behind is the capture layer's
+            (go1 pushed at 225 deg by 1 N s/kg had RH lifted as it fell toward it, and rolled
+            over, in all three seeds).
         swing_within_support: a swing lasts no longer than the support it leaves can carry the
             body, when that support has carried it for half a swing or more: until the first of
             its legs reaches the foot x where its U falls to ``U_bar``, at the speed its foot
@@ -233,6 +245,7 @@ class UtilityParams:
     capture_step: bool = True
     capture_swing_frac: Annotated[float, Bounds(0.0, 1.0, low_open=True)] = 0.65
     capture_hasten_frac: NonNegative = 1.0
+    lateral_workspace_frac: NonNegative = 0.5
     swing_within_support: bool = True
     recovery: bool = True
     recovery_margin_frac: NonNegative = 0.05

@@ -15,6 +15,7 @@ from fistool.control.utility import (
     RULE_NEIGHBOUR,
     RULE_SWING,
     RULE_UTILITY_HIGH,
+    RULE_WORKSPACE,
     RULE_YIELD,
     UtilityParams,
     UtilityScheduler,
@@ -868,3 +869,36 @@ def test_a_push_ends_the_swings_under_way_at_the_capture_swing():
     # Leg 0 to the capture swing, leg 1 (past it) ends now, leg 2 stands, leg 3's is shorter.
     assert hasten(1.1 * 0.1 * omega) == pytest.approx([0.65, 0.8, 1.0, 0.5], abs=1e-12)
     assert hasten(5.0, frac=0.0) == [1.0, 1.0, 1.0, 0.5]
+
+
+def _ctx_lateral(robot, dy, t, since, v=(0.0, 0.0)):
+    """:func:`_ctx` standing, each foot moved ``dy[k]`` (m) across from its place."""
+    ctx = _ctx(robot, np.zeros(4), v=v, t=t, since=since)
+    ctx.kin.foot_pos[:, 1] += dy
+    return ctx
+
+
+def test_a_foot_out_to_the_side_lifts_at_its_lateral_workspace_limit(go1):
+    # Standing still nothing lifts (the sweep's U stays 1), until a foot that has carried the
+    # body for a swing lies more than lateral_workspace_frac stance half-widths across from
+    # its place (a push left it there); not one that has just landed, nor while the body
+    # still moves (its capture point beyond a tenth of a half-width), nor with the rule off.
+    robot, tables = go1
+    half = robot.stance_half_width_m
+    dy = np.array([0.0, -0.6 * half, 0.0, 0.0])  # RF out to the right
+    omega = np.sqrt(9.81 / robot.hip_height_m)
+
+    def lifts(frac, since_rf, dy=dy, vy=0.0):
+        s = UtilityScheduler(robot, tables, Params2(lateral_workspace_frac=frac), 0.25)
+        since = [0.0, since_rf, 0.0, 0.0]
+        ctx = lambda t: _ctx_lateral(robot, dy, 1.0 + t, since, v=(0.0, vy))  # noqa: E731
+        out, _ = _settle(s, ctx, n=5)
+        return out, s.rule.tolist()
+
+    out, rule = lifts(0.5, 0.0)
+    assert out == [1] and rule[1] == RULE_WORKSPACE
+    assert lifts(0.5, 0.95)[0] == []  # landed 0.05 s ago: it carries the body first
+    assert lifts(0.0, 0.0)[0] == []  # the rule off
+    assert lifts(0.5, 0.0, dy=0.4 * dy / 0.6)[0] == []  # 0.4 half-widths: inside
+    assert lifts(0.5, 0.0, vy=0.09 * half * omega)[0] == [1]  # all but at rest
+    assert lifts(0.5, 0.0, vy=0.11 * half * omega)[0] == []  # moving: the capture layer's

@@ -352,6 +352,16 @@ def _liftoffs_tick(
     swinging = np.empty(n, dtype=np.bool_)
     near = np.empty(n, dtype=np.bool_)
     key = np.empty(n)
+    lat_lim = par["lateral_workspace_frac"] * par["half_width_m"]
+    if lat_lim > 0.0:
+        # Only a body at rest (capture point of its velocity error within a tenth of a
+        # half-width): a foot the moving body leaves behind is the capture layer's to move
+        # (lifted while go1 fell sideways after a push, the foot left the body on a diagonal).
+        ex = base_vel[0] - surface_vel[0] - v_cmd[0]
+        ey = base_vel[1] - surface_vel[1] - v_cmd[1]
+        omega0 = math.sqrt(GRAVITY / par["hip_height_m"])
+        if math.hypot(ex, ey) / omega0 > 0.1 * par["half_width_m"]:
+            lat_lim = 0.0
     for k in range(n):
         swinging[k] = not stance[k]
         plants[k] = False
@@ -359,6 +369,10 @@ def _liftoffs_tick(
             near[k] = stance[k] and x[k] <= x_min[k] + margin_x[k]
         else:
             near[k] = stance[k] and x[k] >= x_max[k] - margin_x[k]
+        if stance[k] and lat_lim > 0.0 and t - since_s[k] > par["swing_time_s"]:
+            y_off = -sn * (foot_pos[k, 0] - hip_pos[k, 0]) + c * (foot_pos[k, 1] - hip_pos[k, 1])
+            if abs(y_off - off_y[k]) > lat_lim:
+                near[k] = True
         key[k] = U[k] if stance[k] else 9.0
     # Legs at their workspace limit first, then by utility, lowest first (insertion sort, stable:
     # ties keep the leg order).

@@ -157,6 +157,7 @@ class UtilityScheduler:
             capture_step=bool(p.capture_step),
             capture_swing_frac=p.capture_swing_frac,
             capture_hasten_frac=p.capture_hasten_frac,
+            lateral_workspace_frac=p.lateral_workspace_frac,
         )
         # State.
         self._st = new_state(FORWARD)

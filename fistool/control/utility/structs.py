@@ -55,6 +55,7 @@ TICK_PARAMS = np.dtype(
         ("capture_step", np.bool_),  # layer 0: step when the capture point leaves the support
         ("capture_swing_frac", np.float64),  # a capture step's swing time, of the nominal
         ("capture_hasten_frac", np.float64),  # capture-point offset that ends swings, half-widths
+        ("lateral_workspace_frac", np.float64),  # lateral foot offset that lifts, half-widths
     ]
 )
 
