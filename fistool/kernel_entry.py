@@ -49,8 +49,8 @@ def _any_layout(t: types.Type) -> types.Type:
 def entry_point(kernel: Any, *args: Any, any_layout: bool = False) -> Callable[..., Any]:
     """``kernel``'s (a numba dispatcher) compiled entry point for the types of ``args``
     (compiled, or loaded from numba's cache, if it is not yet; the function itself when numba
-    compiles nothing); with
-    ``FISTOOL_CHECK_KERNEL_TYPES=1``, a wrapper that checks each call's types first.
+    compiles nothing); with ``FISTOOL_CHECK_KERNEL_TYPES=1``, a wrapper that checks each
+    call's types first.
 
     ``any_layout``: compile for arrays of any layout (strided), for call sites whose arrays
     are sometimes contiguous and sometimes not (numba types a strided view of one element as

@@ -857,12 +857,11 @@ def test_a_push_ends_the_swings_under_way_at_the_capture_swing():
     omega = np.sqrt(9.81 / 0.25)
     swing = np.array([True, True, False, True])
     since = np.array([0.95, 0.84, 0.0, 0.99])  # at t = 1: 0.25, 0.8 and 0.05 of a swing done
-    zero = np.zeros(3)
 
     def hasten(v_err: float, frac: float = 1.0) -> list[float]:
         par[0]["capture_hasten_frac"] = frac
         scale = np.array([1.0, 1.0, 1.0, 0.5])
-        _hasten_swings(par[0], 1.0, np.array([0.0, -v_err, 0.0]), zero, zero, swing, since, scale)
+        _hasten_swings(par[0], 1.0, abs(v_err) / omega, swing, since, scale)
         return scale.tolist()
 
     assert hasten(0.9 * 0.1 * omega) == [1.0, 1.0, 1.0, 0.5]  # inside: nothing moves

@@ -352,16 +352,18 @@ def _liftoffs_tick(
     swinging = np.empty(n, dtype=np.bool_)
     near = np.empty(n, dtype=np.bool_)
     key = np.empty(n)
+    # The body's velocity error over the ground and its capture point's distance from the CoM
+    # (m), for layer 0, the lateral workspace limit and the swings a push hastens.
+    ex = base_vel[0] - surface_vel[0] - v_cmd[0]
+    ey = base_vel[1] - surface_vel[1] - v_cmd[1]
+    omega = math.sqrt(GRAVITY / par["hip_height_m"])
+    capture_m = math.hypot(ex, ey) / omega
     lat_lim = par["lateral_workspace_frac"] * par["half_width_m"]
-    if lat_lim > 0.0:
-        # Only a body at rest (capture point of its velocity error within a tenth of a
-        # half-width): a foot the moving body leaves behind is the capture layer's to move
-        # (lifted while go1 fell sideways after a push, the foot left the body on a diagonal).
-        ex = base_vel[0] - surface_vel[0] - v_cmd[0]
-        ey = base_vel[1] - surface_vel[1] - v_cmd[1]
-        omega0 = math.sqrt(GRAVITY / par["hip_height_m"])
-        if math.hypot(ex, ey) / omega0 > 0.1 * par["half_width_m"]:
-            lat_lim = 0.0
+    if capture_m > 0.1 * par["half_width_m"]:
+        # Only a body at rest (capture point within a tenth of a half-width): a foot the moving
+        # body leaves behind is the capture layer's to move (lifted while go1 fell sideways
+        # after a push, the foot left the body on a diagonal).
+        lat_lim = 0.0
     for k in range(n):
         swinging[k] = not stance[k]
         plants[k] = False
@@ -401,9 +403,7 @@ def _liftoffs_tick(
                 if j >= 0 and swinging[j]:
                     busy0[k] = True
         v_err = np.empty(2)
-        v_err[0] = base_vel[0] - surface_vel[0] - v_cmd[0]
-        v_err[1] = base_vel[1] - surface_vel[1] - v_cmd[1]
-        omega = math.sqrt(GRAVITY / par["hip_height_m"])
+        v_err[0], v_err[1] = ex, ey
         k0 = _capture_leg(stance, foot_pos, com, v_err, omega, busy0)
         if k0 >= 0:
             # Ties within a tenth of the stance half-width: along an axis both diagonals reach
@@ -534,7 +534,7 @@ def _liftoffs_tick(
         swing_dir[out[i]] = direction
         caught[out[i]] = captured[out[i]]
         swing_scale[out[i]] = par["capture_swing_frac"] if captured[out[i]] else 1.0
-    _hasten_swings(par, t, base_vel, surface_vel, v_cmd, swing, since_s, swing_scale)
+    _hasten_swings(par, t, capture_m, swing, since_s, swing_scale)
     return n_out
 
 
@@ -542,25 +542,20 @@ def _liftoffs_tick(
 def _hasten_swings(
     par: Any,
     t: float,
-    base_vel: FloatArray,
-    surface_vel: FloatArray,
-    v_cmd: FloatArray,
+    capture_m: float,
     swing: NDArray[np.bool_],
     since_s: FloatArray,
     swing_scale: FloatArray,
 ) -> None:
-    """A push: with the capture point of the body's velocity error more than
-    ``capture_hasten_frac`` stance half-widths from the CoM, the legs in swing (before this
+    """A push: with the capture point of the body's velocity error ``capture_m`` (m) from the
+    CoM, more than ``capture_hasten_frac`` stance half-widths, the legs in swing (before this
     tick's lifts) end their swings at ``capture_swing_frac`` of the nominal swing, or now if
     past it. A diagonal support cannot hold the roll a lateral push gives; four feet down can
     (:class:`~fistool.control.params.UtilityParams`)."""
     frac = par["capture_hasten_frac"]
     if frac <= 0.0:
         return
-    ex = base_vel[0] - surface_vel[0] - v_cmd[0]
-    ey = base_vel[1] - surface_vel[1] - v_cmd[1]
-    omega = math.sqrt(GRAVITY / par["hip_height_m"])
-    if not math.hypot(ex, ey) / omega > frac * par["half_width_m"]:
+    if not capture_m > frac * par["half_width_m"]:
         return
     T = par["swing_time_s"]
     for k in range(swing.shape[0]):
