@@ -10,8 +10,9 @@ first call's types say and checks none of them.
 So a call site bound this way must pass arguments of the same numba types on every call (the
 owner's own buffers, state vectors that are float64 arrays of one layout). With the
 environment variable ``FISTOOL_CHECK_KERNEL_TYPES=1`` (the test suite sets it) every bound call
-types its arguments again and raises :class:`TypeError` when one no longer matches, so a call
-site whose types drift fails in the tests rather than reading memory the wrong way.
+checks its arguments' types again (by numba's C fingerprints) and raises :class:`TypeError`
+when one no longer matches, so a call site whose types drift fails in the tests rather than
+reading memory the wrong way.
 """
 
 from __future__ import annotations
